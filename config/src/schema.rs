@@ -1,0 +1,897 @@
+//! Typed launch description. Every field has a default (see `launch.toml` for the documented
+//! file), unknown keys are errors, and [`LaunchConfig::validate`] checks ranges.
+
+use serde::{Deserialize, Serialize};
+
+/// The whole launch description.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct LaunchConfig {
+    /// Rates, time mode, service prefix, seed, run length.
+    pub stack: Stack,
+    /// Which processes run and how they are supervised.
+    #[serde(rename = "process")]
+    pub processes: Vec<ProcessEntry>,
+    /// Geometry, masses and motor limits of the rover.
+    pub rover: Rover,
+    /// The ground the simulator builds.
+    pub terrain: Terrain,
+    /// Velocity loop and torque distribution.
+    pub controller: Controller,
+    /// Torque optimiser settings.
+    pub optimiser: Optimiser,
+    /// Quasi-static model switches.
+    pub model: Model,
+    /// State estimator settings.
+    pub estimator: Estimator,
+    /// Motor driver limits and safe state.
+    pub motor_driver: MotorDriver,
+    /// Raw sensor models (resolution and noise) used by the simulator and the sensor process.
+    pub sensors: Sensors,
+    /// Physics engine settings.
+    pub sim: Sim,
+    /// Trace output.
+    pub recorder: Recorder,
+}
+
+/// How time advances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum TimeMode {
+    /// The simulator is the clock: publish tick k, wait for its motor command, step. Deterministic.
+    #[default]
+    Lockstep,
+    /// The sensor process is the metronome at the control rate; the simulator follows the wall clock.
+    Realtime,
+}
+
+/// `[stack]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Stack {
+    /// `lockstep` or `realtime`.
+    pub mode: TimeMode,
+    /// Control rate in Hz (one tick of the whole chain).
+    pub control_hz: f64,
+    /// Physics rate in Hz; must be a whole multiple of `control_hz`.
+    pub physics_hz: f64,
+    /// Prefix of every shared-memory service name of this run.
+    pub prefix: String,
+    /// Seed of every random generator of the run (noise); terrain has its own seed.
+    pub seed: u64,
+    /// The run ends when the rover has travelled this far (metres, 0 = no distance limit).
+    pub distance_m: f64,
+    /// The run ends after this much simulated time (seconds, 0 = no time limit).
+    pub duration_s: f64,
+    /// Lockstep: how long (wall ms) a process waits for an input of the current tick before it
+    /// falls back; the motor driver waits twice, the simulator four times this long.
+    pub lockstep_timeout_ms: f64,
+    /// Wall-clock seconds the launcher waits for all processes to connect before giving up.
+    pub startup_timeout_s: f64,
+}
+
+impl Default for Stack {
+    fn default() -> Self {
+        Self {
+            mode: TimeMode::Lockstep,
+            control_hz: 100.0,
+            physics_hz: 1000.0,
+            prefix: "rover".into(),
+            seed: 1,
+            distance_m: 1.0,
+            duration_s: 60.0,
+            lockstep_timeout_ms: 100.0,
+            startup_timeout_s: 20.0,
+        }
+    }
+}
+
+impl Stack {
+    /// Control period in seconds.
+    pub fn control_dt(&self) -> f64 {
+        1.0 / self.control_hz
+    }
+    /// Physics substeps per control tick.
+    pub fn substeps(&self) -> usize {
+        (self.physics_hz / self.control_hz).round() as usize
+    }
+}
+
+/// Restart policy of a supervised process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestartPolicy {
+    /// Never restart; the run goes on without it (or ends, for the simulator).
+    Never,
+    /// Restart when it exits non-zero or by a signal.
+    #[default]
+    OnFailure,
+    /// Restart whenever it exits before the run ends.
+    Always,
+}
+
+/// The processes the launcher knows how to run (`rover run <name>`).
+pub const PROCESS_NAMES: [&str; 7] = [
+    "simulator",
+    "sensor",
+    "estimator",
+    "optimiser",
+    "controller",
+    "motor-driver",
+    "recorder",
+];
+
+/// `[[process]]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProcessEntry {
+    /// One of [`PROCESS_NAMES`].
+    pub name: String,
+    /// Whether the launcher starts it.
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// What the launcher does when it exits early.
+    #[serde(default)]
+    pub restart: RestartPolicy,
+    /// Restarts allowed before the launcher gives up on this process.
+    #[serde(default = "default_max_restarts")]
+    pub max_restarts: u32,
+}
+
+fn yes() -> bool {
+    true
+}
+fn default_max_restarts() -> u32 {
+    5
+}
+
+impl LaunchConfig {
+    /// The process list with defaults filled in: every known process, enabled, unless the file
+    /// lists `[[process]]` entries (then those, and missing ones are disabled).
+    pub fn process_table(&self) -> Vec<ProcessEntry> {
+        PROCESS_NAMES
+            .iter()
+            .map(|&n| {
+                if self.processes.is_empty() {
+                    ProcessEntry {
+                        name: n.into(),
+                        enabled: true,
+                        restart: RestartPolicy::OnFailure,
+                        max_restarts: default_max_restarts(),
+                    }
+                } else {
+                    self.processes
+                        .iter()
+                        .find(|p| p.name == n)
+                        .cloned()
+                        .unwrap_or(ProcessEntry {
+                            name: n.into(),
+                            enabled: false,
+                            restart: RestartPolicy::Never,
+                            max_restarts: 0,
+                        })
+                }
+            })
+            .collect()
+    }
+
+    /// Whether the named process is enabled.
+    pub fn enabled(&self, name: &str) -> bool {
+        self.process_table()
+            .iter()
+            .any(|p| p.name == name && p.enabled)
+    }
+}
+
+/// `[rover]`: Table 1 of the paper where it gives a value; other dimensions are plausible
+/// Shrimp/SOLERO-like values (body frame: x forward, y left, z up, origin midway between the front
+/// and rear axles at axle height in the nominal pose).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Rover {
+    /// Main body mass (Table 1).
+    pub body_mass_kg: f64,
+    /// Main body centre of mass in the body frame.
+    pub body_com_m: [f64; 3],
+    /// Main body collision box (length, width, height), centred on `body_com_m`.
+    pub body_size_m: [f64; 3],
+    /// Mass of each wheel (Table 1).
+    pub wheel_mass_kg: f64,
+    /// Wheel diameter (Table 1).
+    pub wheel_diameter_m: f64,
+    /// Wheel (tyre) width.
+    pub wheel_width_m: f64,
+    /// Mass of each steering mechanism (Table 1): one on the fork, one on the body at the rear.
+    pub steering_mass_kg: f64,
+    /// Height of the steering mechanisms' centre of mass above their wheel axle.
+    pub steering_height_m: f64,
+    /// Front fork spring stiffness (Table 1).
+    pub fork_spring_n_per_m: f64,
+    /// Lever arm of the fork spring about the fork pivot (torsional stiffness k·l²).
+    pub fork_spring_lever_m: f64,
+    /// Spring compression at fork angle 0; sets how much load the front wheel takes.
+    pub fork_spring_precompression_m: f64,
+    /// Fork pivot in the body frame.
+    pub fork_pivot_m: [f64; 3],
+    /// Front axle in the body frame at fork angle 0.
+    pub front_axle_m: [f64; 3],
+    /// Fork angle limits (front wheel up positive).
+    pub fork_limits_deg: [f64; 2],
+    /// Rear axle in the body frame (fixed to the body).
+    pub rear_axle_m: [f64; 3],
+    /// Left bogie pivot in the body frame; the right one is its mirror image in y.
+    pub bogie_pivot_m: [f64; 3],
+    /// Distance between the two axles of a bogie; axles lie at pivot.x ± spacing/2, z = 0.
+    pub bogie_wheel_spacing_m: f64,
+    /// Bogie angle limit (symmetric, front wheel up positive).
+    pub bogie_limit_deg: f64,
+    /// Mass of the fork link (simulated; in the model only with `model.include_link_weights`).
+    pub fork_link_mass_kg: f64,
+    /// Mass of each bogie link (as above).
+    pub bogie_link_mass_kg: f64,
+    /// Motor saturation torque at the wheel (after gearing).
+    pub torque_max_nm: f64,
+    /// Smallest normal force a wheel may be asked to carry.
+    pub normal_min_n: f64,
+    /// Steering angle of the front and rear wheels held by the servos.
+    pub steering_deg: f64,
+}
+
+impl Default for Rover {
+    fn default() -> Self {
+        Self {
+            body_mass_kg: 7.4,
+            body_com_m: [0.0, 0.0, 0.08],
+            body_size_m: [0.36, 0.20, 0.10],
+            wheel_mass_kg: 0.7,
+            wheel_diameter_m: 0.15,
+            wheel_width_m: 0.05,
+            steering_mass_kg: 0.6,
+            steering_height_m: 0.08,
+            fork_spring_n_per_m: 357.0,
+            fork_spring_lever_m: 0.10,
+            fork_spring_precompression_m: 0.05,
+            fork_pivot_m: [0.17, 0.0, 0.10],
+            front_axle_m: [0.30, 0.0, 0.0],
+            fork_limits_deg: [-30.0, 40.0],
+            rear_axle_m: [-0.30, 0.0, 0.0],
+            bogie_pivot_m: [0.0, 0.21, 0.04],
+            bogie_wheel_spacing_m: 0.22,
+            bogie_limit_deg: 40.0,
+            fork_link_mass_kg: 0.3,
+            bogie_link_mass_kg: 0.4,
+            torque_max_nm: 2.5,
+            normal_min_n: 0.5,
+            steering_deg: 0.0,
+        }
+    }
+}
+
+impl Rover {
+    /// Wheel radius.
+    pub fn wheel_radius(&self) -> f64 {
+        0.5 * self.wheel_diameter_m
+    }
+    /// Torsional stiffness of the fork spring about its pivot (N·m/rad).
+    pub fn fork_torsional_stiffness(&self) -> f64 {
+        self.fork_spring_n_per_m * self.fork_spring_lever_m * self.fork_spring_lever_m
+    }
+    /// Spring moment about the fork pivot at fork angle `phi` (rad, wheel up positive); positive
+    /// pushes the front wheel down.
+    pub fn fork_spring_moment(&self, phi: f64) -> f64 {
+        self.fork_spring_n_per_m
+            * self.fork_spring_lever_m
+            * (self.fork_spring_precompression_m + self.fork_spring_lever_m * phi)
+    }
+    /// Total mass of the simulated rover.
+    pub fn total_mass(&self) -> f64 {
+        self.body_mass_kg
+            + 6.0 * self.wheel_mass_kg
+            + 2.0 * self.steering_mass_kg
+            + self.fork_link_mass_kg
+            + 2.0 * self.bogie_link_mass_kg
+    }
+}
+
+/// Terrain generators and sources.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum TerrainKind {
+    /// Horizontal plane.
+    #[default]
+    Flat,
+    /// Plane rising along +x by `slope_deg`.
+    Slope,
+    /// Seeded 2D profile with many slope changes, extruded across y (the paper's Fig. 6).
+    Type1,
+    /// Seeded 3D heightfield of steps, sinus, circles and deposited particles (Fig. 8).
+    Type2,
+    /// 2D profile from a CSV file with header `x,z`.
+    Profile,
+    /// 3D heightmap from a CSV file of z values (rows along y, columns along x).
+    Heightmap,
+}
+
+/// `[terrain]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Terrain {
+    /// Which ground to build.
+    pub kind: TerrainKind,
+    /// Seed of the terrain generators.
+    pub seed: u64,
+    /// Slope of `kind = "slope"` (degrees, uphill along +x).
+    pub slope_deg: f64,
+    /// Coulomb friction coefficient between wheels and ground.
+    pub friction: f64,
+    /// Rolling resistance coefficient: resisting torque c·N·R on each wheel.
+    pub rolling_resistance: f64,
+    /// Terrain file for `profile` and `heightmap`.
+    pub file: String,
+    /// Grid spacing of heightfields (generated or from file).
+    pub spacing_m: f64,
+    /// World position of the heightmap's first sample ([x, y]).
+    pub origin_m: [f64; 2],
+    /// Extent of generated terrain along x.
+    pub length_m: f64,
+    /// Extent of generated terrain along y.
+    pub width_m: f64,
+}
+
+impl Default for Terrain {
+    fn default() -> Self {
+        Self {
+            kind: TerrainKind::Flat,
+            seed: 1,
+            slope_deg: 0.0,
+            friction: 0.7,
+            rolling_resistance: 0.02,
+            file: String::new(),
+            spacing_m: 0.02,
+            origin_m: [-1.0, -1.0],
+            length_m: 6.0,
+            width_m: 2.0,
+        }
+    }
+}
+
+/// Which controller drives the wheels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerMode {
+    /// The paper: optimal torques plus a velocity PID distributed by normal force.
+    #[default]
+    Torque,
+    /// Plain per-wheel speed PID to the nominal wheel speed.
+    Speed,
+    /// Per-wheel speed PID with FIDO-style velocity synchronisation (a reconstruction).
+    SpeedSync,
+}
+
+impl ControllerMode {
+    /// The name used in the launch file and in summaries.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Torque => "torque",
+            Self::Speed => "speed",
+            Self::SpeedSync => "speed-sync",
+        }
+    }
+}
+
+/// `[controller]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Controller {
+    /// `torque`, `speed` or `speed-sync`.
+    pub mode: ControllerMode,
+    /// Desired rover speed Vd.
+    pub speed_mps: f64,
+    /// Velocity PID proportional gain (N·m per m/s, per wheel before distribution).
+    pub kp: f64,
+    /// Velocity PID integral gain.
+    pub ki: f64,
+    /// Velocity PID derivative gain.
+    pub kd: f64,
+    /// Per-wheel speed PID proportional gain (N·m per rad/s), speed modes.
+    pub wheel_kp: f64,
+    /// Per-wheel speed PID integral gain, speed modes.
+    pub wheel_ki: f64,
+    /// Per-wheel speed PID derivative gain, speed modes.
+    pub wheel_kd: f64,
+    /// Torque slew limit of the command (N·m/s).
+    pub slew_nm_per_s: f64,
+    /// Optimiser output older than this many ticks is stale: fall back to equal distribution.
+    pub stale_ticks: u64,
+    /// FIDO sync: a wheel deviates when |v − median| exceeds this many robust spreads…
+    pub sync_threshold_sigma: f64,
+    /// …and at least this absolute speed difference (m/s).
+    pub sync_min_dev_mps: f64,
+    /// FIDO sync: samples a deviation must persist before the wheel is flagged.
+    pub sync_persistence: u32,
+    /// FIDO sync: gain pulling a flagged wheel's set-point towards the consensus (per tick).
+    pub sync_gain: f64,
+    /// FIDO sync: largest set-point correction (m/s).
+    pub sync_max_correction_mps: f64,
+    /// FIDO sync: decay factor of the correction per tick once a wheel agrees again.
+    pub sync_decay: f64,
+}
+
+impl Default for Controller {
+    fn default() -> Self {
+        Self {
+            mode: ControllerMode::Torque,
+            speed_mps: 0.1,
+            kp: 3.0,
+            ki: 6.0,
+            kd: 0.0,
+            wheel_kp: 0.6,
+            wheel_ki: 3.0,
+            wheel_kd: 0.0,
+            slew_nm_per_s: 40.0,
+            stale_ticks: 2,
+            sync_threshold_sigma: 3.0,
+            sync_min_dev_mps: 0.02,
+            sync_persistence: 3,
+            sync_gain: 0.2,
+            sync_max_correction_mps: 0.05,
+            sync_decay: 0.9,
+        }
+    }
+}
+
+/// Torque optimiser algorithm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum SolverKind {
+    /// Equal torques on all wheels (the paper's first check).
+    #[default]
+    Equal,
+    /// The paper's chain: equal → phase-one LP → fixed point → gradient.
+    Paper,
+    /// Global optimum of max |T|/N over linear programmes, with a certificate.
+    Exact,
+    /// As `exact`, with ‖(T, L)‖/N for the front and rear wheels (second-order cones).
+    Exact3d,
+}
+
+impl SolverKind {
+    /// The name used in the launch file and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Equal => "equal",
+            Self::Paper => "paper",
+            Self::Exact => "exact",
+            Self::Exact3d => "exact3d",
+        }
+    }
+}
+
+/// `[optimiser]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Optimiser {
+    /// Which solver the optimiser process runs.
+    pub solver: SolverKind,
+}
+
+impl Default for Optimiser {
+    fn default() -> Self {
+        Self {
+            solver: SolverKind::Equal,
+        }
+    }
+}
+
+/// `[model]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Model {
+    /// Keep the fork and bogie link weights in the quasi-static model (the paper neglects them).
+    pub include_link_weights: bool,
+}
+
+/// `[estimator]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Estimator {
+    /// Complementary filter time constant for roll and pitch (s): gyro below, accelerometer above.
+    pub attitude_tau_s: f64,
+    /// Tactile sum (fraction of full scale) below which a wheel counts as touching nothing.
+    pub contact_threshold: f64,
+    /// Time constant of the speed estimate's low-pass (s).
+    pub speed_tau_s: f64,
+}
+
+impl Default for Estimator {
+    fn default() -> Self {
+        Self {
+            attitude_tau_s: 0.5,
+            contact_threshold: 0.02,
+            speed_tau_s: 0.05,
+        }
+    }
+}
+
+/// What the motor driver does when commands stop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SafeState {
+    /// Zero torque: the wheels roll freely.
+    ZeroTorque,
+    /// Active brake: torque opposing wheel rotation, within the saturation.
+    #[default]
+    Brake,
+}
+
+/// `[motor_driver]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotorDriver {
+    /// Output when no fresh command arrives in time.
+    pub safe_state: SafeState,
+    /// A command older than this many control periods is stale.
+    pub deadline_periods: u64,
+    /// Torque slew limit (N·m/s).
+    pub slew_nm_per_s: f64,
+    /// Consecutive fresh commands needed to leave the safe state.
+    pub rearm_ticks: u32,
+    /// Brake: torque per wheel speed (N·m per rad/s), saturated at the motor limit.
+    pub brake_gain: f64,
+}
+
+impl Default for MotorDriver {
+    fn default() -> Self {
+        Self {
+            safe_state: SafeState::Brake,
+            deadline_periods: 2,
+            slew_nm_per_s: 100.0,
+            rearm_ticks: 3,
+            brake_gain: 5.0,
+        }
+    }
+}
+
+/// `[sensors]`: device resolution and noise of the simulated hardware.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Sensors {
+    /// Wheel encoder counts per wheel revolution.
+    pub encoder_cpr: u32,
+    /// Resolution of the absolute bogie and fork angle sensors (bits per turn).
+    pub angle_bits: u32,
+    /// Accelerometer white noise (m/s², standard deviation per sample).
+    pub accel_noise: f64,
+    /// Accelerometer resolution (m/s² per count).
+    pub accel_lsb: f64,
+    /// Gyro white noise (rad/s, standard deviation per sample).
+    pub gyro_noise: f64,
+    /// Gyro constant bias (rad/s, drawn once per run within ± this value).
+    pub gyro_bias: f64,
+    /// Gyro resolution (rad/s per count).
+    pub gyro_lsb: f64,
+    /// Tactile sensor full scale (N of tyre load in one sector at saturation).
+    pub tactile_full_scale_n: f64,
+    /// Tactile sensor resolution (bits).
+    pub tactile_bits: u32,
+    /// Tactile sensor noise (fraction of full scale, standard deviation).
+    pub tactile_noise: f64,
+}
+
+impl Default for Sensors {
+    fn default() -> Self {
+        Self {
+            encoder_cpr: 4096,
+            angle_bits: 14,
+            accel_noise: 0.02,
+            accel_lsb: 0.001,
+            gyro_noise: 0.002,
+            gyro_bias: 0.002,
+            gyro_lsb: 0.0001,
+            tactile_full_scale_n: 60.0,
+            tactile_bits: 12,
+            tactile_noise: 0.002,
+        }
+    }
+}
+
+/// `[sim]`: physics engine settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Sim {
+    /// Velocity solver iterations per physics step.
+    pub solver_iterations: u32,
+    /// Seconds of simulated settling (zero torque, brakes on) before tick 0.
+    pub settle_s: f64,
+    /// Rover start position [x, y] (z is found by dropping it onto the ground).
+    pub start_xy_m: [f64; 2],
+    /// Rover start heading (degrees about z).
+    pub start_yaw_deg: f64,
+}
+
+impl Default for Sim {
+    fn default() -> Self {
+        Self {
+            solver_iterations: 8,
+            settle_s: 1.0,
+            start_xy_m: [0.0, 0.0],
+            start_yaw_deg: 0.0,
+        }
+    }
+}
+
+/// MCAP chunk compression.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Compression {
+    /// zstd (default).
+    #[default]
+    Zstd,
+    /// lz4.
+    Lz4,
+    /// none.
+    None,
+}
+
+/// `[recorder]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Recorder {
+    /// Output MCAP file; its directory is created.
+    pub path: String,
+    /// Chunk size before a chunk is closed and flushed (KiB): at most this is lost if killed.
+    pub chunk_kib: u64,
+    /// Chunk compression.
+    pub compression: Compression,
+}
+
+impl Default for Recorder {
+    fn default() -> Self {
+        Self {
+            path: "runs/latest.mcap".into(),
+            chunk_kib: 256,
+            compression: Compression::Zstd,
+        }
+    }
+}
+
+type Check = Result<(), (String, String)>;
+
+fn range(key: &str, v: f64, lo: f64, hi: f64) -> Check {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err((key.into(), format!("{v} is outside [{lo}, {hi}]")))
+    }
+}
+
+fn positive(key: &str, v: f64) -> Check {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err((key.into(), format!("{v} must be a positive number")))
+    }
+}
+
+fn finite(key: &str, v: &[f64]) -> Check {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err((key.into(), "values must be finite".into()))
+    }
+}
+
+impl LaunchConfig {
+    /// Parses a TOML table (after overrides) into a config.
+    pub fn deserialize_table(table: toml::Table) -> Result<Self, toml::de::Error> {
+        toml::Value::Table(table).try_into()
+    }
+
+    /// Checks every range; the error is (dotted key, message).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let s = &self.stack;
+        range("stack.control_hz", s.control_hz, 1.0, 1000.0)?;
+        range("stack.physics_hz", s.physics_hz, 10.0, 20000.0)?;
+        let ratio = s.physics_hz / s.control_hz;
+        if ratio < 1.0 || (ratio - ratio.round()).abs() > 1e-9 {
+            return Err((
+                "stack.physics_hz".into(),
+                format!(
+                    "{} must be a whole multiple of stack.control_hz = {}",
+                    s.physics_hz, s.control_hz
+                ),
+            ));
+        }
+        if s.prefix.is_empty()
+            || !s
+                .prefix
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err((
+                "stack.prefix".into(),
+                format!(
+                    "`{}` must be non-empty ASCII letters, digits, - or _",
+                    s.prefix
+                ),
+            ));
+        }
+        range("stack.distance_m", s.distance_m, 0.0, 1.0e4)?;
+        range("stack.duration_s", s.duration_s, 0.0, 1.0e6)?;
+        if s.distance_m == 0.0 && s.duration_s == 0.0 {
+            return Err((
+                "stack.duration_s".into(),
+                "one of stack.distance_m and stack.duration_s must be positive".into(),
+            ));
+        }
+        range(
+            "stack.lockstep_timeout_ms",
+            s.lockstep_timeout_ms,
+            1.0,
+            60_000.0,
+        )?;
+        range("stack.startup_timeout_s", s.startup_timeout_s, 0.1, 600.0)?;
+
+        for (i, p) in self.processes.iter().enumerate() {
+            if !PROCESS_NAMES.contains(&p.name.as_str()) {
+                return Err((
+                    format!("process[{i}].name"),
+                    format!(
+                        "unknown process `{}`; known: {}",
+                        p.name,
+                        PROCESS_NAMES.join(", ")
+                    ),
+                ));
+            }
+            if self.processes[..i].iter().any(|q| q.name == p.name) {
+                return Err((
+                    format!("process[{i}].name"),
+                    format!("`{}` listed twice", p.name),
+                ));
+            }
+        }
+        if !self.enabled("simulator") && self.stack.mode == TimeMode::Lockstep {
+            return Err((
+                "process".into(),
+                "lockstep mode needs the simulator (it is the clock)".into(),
+            ));
+        }
+
+        let r = &self.rover;
+        positive("rover.body_mass_kg", r.body_mass_kg)?;
+        positive("rover.wheel_mass_kg", r.wheel_mass_kg)?;
+        range("rover.wheel_diameter_m", r.wheel_diameter_m, 0.02, 2.0)?;
+        range("rover.wheel_width_m", r.wheel_width_m, 0.005, 1.0)?;
+        range("rover.steering_mass_kg", r.steering_mass_kg, 0.0, 100.0)?;
+        range("rover.steering_height_m", r.steering_height_m, 0.0, 1.0)?;
+        positive("rover.fork_spring_n_per_m", r.fork_spring_n_per_m)?;
+        positive("rover.fork_spring_lever_m", r.fork_spring_lever_m)?;
+        range(
+            "rover.fork_spring_precompression_m",
+            r.fork_spring_precompression_m,
+            0.0,
+            1.0,
+        )?;
+        finite("rover.body_com_m", &r.body_com_m)?;
+        for (k, v) in [("rover.body_size_m", r.body_size_m)] {
+            for x in v {
+                positive(k, x)?;
+            }
+        }
+        finite("rover.fork_pivot_m", &r.fork_pivot_m)?;
+        finite("rover.front_axle_m", &r.front_axle_m)?;
+        finite("rover.rear_axle_m", &r.rear_axle_m)?;
+        finite("rover.bogie_pivot_m", &r.bogie_pivot_m)?;
+        if r.bogie_pivot_m[1] <= 0.0 {
+            return Err((
+                "rover.bogie_pivot_m".into(),
+                "the left bogie pivot needs y > 0 (y points left)".into(),
+            ));
+        }
+        if r.front_axle_m[0] <= r.rear_axle_m[0] {
+            return Err((
+                "rover.front_axle_m".into(),
+                "the front axle must lie ahead (larger x) of the rear axle".into(),
+            ));
+        }
+        positive("rover.bogie_wheel_spacing_m", r.bogie_wheel_spacing_m)?;
+        range("rover.bogie_limit_deg", r.bogie_limit_deg, 1.0, 89.0)?;
+        range("rover.fork_limits_deg[0]", r.fork_limits_deg[0], -89.0, 0.0)?;
+        range("rover.fork_limits_deg[1]", r.fork_limits_deg[1], 0.0, 89.0)?;
+        range("rover.fork_link_mass_kg", r.fork_link_mass_kg, 0.0, 100.0)?;
+        range("rover.bogie_link_mass_kg", r.bogie_link_mass_kg, 0.0, 100.0)?;
+        positive("rover.torque_max_nm", r.torque_max_nm)?;
+        positive("rover.normal_min_n", r.normal_min_n)?;
+        range("rover.steering_deg", r.steering_deg, -45.0, 45.0)?;
+
+        let t = &self.terrain;
+        range("terrain.slope_deg", t.slope_deg, -45.0, 45.0)?;
+        range("terrain.friction", t.friction, 0.0, 5.0)?;
+        range("terrain.rolling_resistance", t.rolling_resistance, 0.0, 1.0)?;
+        range("terrain.spacing_m", t.spacing_m, 0.001, 1.0)?;
+        range("terrain.length_m", t.length_m, 0.5, 100.0)?;
+        range("terrain.width_m", t.width_m, 0.5, 100.0)?;
+        finite("terrain.origin_m", &t.origin_m)?;
+        if matches!(t.kind, TerrainKind::Profile | TerrainKind::Heightmap) && t.file.is_empty() {
+            return Err((
+                "terrain.file".into(),
+                format!("terrain.kind = \"{:?}\" needs a file", t.kind).to_lowercase(),
+            ));
+        }
+
+        let c = &self.controller;
+        range("controller.speed_mps", c.speed_mps, -1.0, 1.0)?;
+        for (k, v) in [
+            ("controller.kp", c.kp),
+            ("controller.ki", c.ki),
+            ("controller.kd", c.kd),
+            ("controller.wheel_kp", c.wheel_kp),
+            ("controller.wheel_ki", c.wheel_ki),
+            ("controller.wheel_kd", c.wheel_kd),
+        ] {
+            range(k, v, 0.0, 1.0e4)?;
+        }
+        positive("controller.slew_nm_per_s", c.slew_nm_per_s)?;
+        if c.stale_ticks == 0 {
+            return Err(("controller.stale_ticks".into(), "must be at least 1".into()));
+        }
+        positive("controller.sync_threshold_sigma", c.sync_threshold_sigma)?;
+        range("controller.sync_min_dev_mps", c.sync_min_dev_mps, 0.0, 1.0)?;
+        range("controller.sync_gain", c.sync_gain, 0.0, 1.0)?;
+        range(
+            "controller.sync_max_correction_mps",
+            c.sync_max_correction_mps,
+            0.0,
+            1.0,
+        )?;
+        range("controller.sync_decay", c.sync_decay, 0.0, 1.0)?;
+
+        let e = &self.estimator;
+        positive("estimator.attitude_tau_s", e.attitude_tau_s)?;
+        range("estimator.contact_threshold", e.contact_threshold, 0.0, 1.0)?;
+        positive("estimator.speed_tau_s", e.speed_tau_s)?;
+
+        let m = &self.motor_driver;
+        if m.deadline_periods == 0 {
+            return Err((
+                "motor_driver.deadline_periods".into(),
+                "must be at least 1".into(),
+            ));
+        }
+        positive("motor_driver.slew_nm_per_s", m.slew_nm_per_s)?;
+        range("motor_driver.brake_gain", m.brake_gain, 0.0, 1.0e4)?;
+
+        let n = &self.sensors;
+        if !(16..=1 << 24).contains(&n.encoder_cpr) {
+            return Err(("sensors.encoder_cpr".into(), "must be in [16, 2^24]".into()));
+        }
+        if !(6..=24).contains(&n.angle_bits) {
+            return Err(("sensors.angle_bits".into(), "must be in [6, 24]".into()));
+        }
+        if !(4..=16).contains(&n.tactile_bits) {
+            return Err(("sensors.tactile_bits".into(), "must be in [4, 16]".into()));
+        }
+        range("sensors.accel_noise", n.accel_noise, 0.0, 10.0)?;
+        positive("sensors.accel_lsb", n.accel_lsb)?;
+        range("sensors.gyro_noise", n.gyro_noise, 0.0, 1.0)?;
+        range("sensors.gyro_bias", n.gyro_bias, 0.0, 1.0)?;
+        positive("sensors.gyro_lsb", n.gyro_lsb)?;
+        positive("sensors.tactile_full_scale_n", n.tactile_full_scale_n)?;
+        range("sensors.tactile_noise", n.tactile_noise, 0.0, 0.5)?;
+
+        if !(1..=100).contains(&self.sim.solver_iterations) {
+            return Err(("sim.solver_iterations".into(), "must be in [1, 100]".into()));
+        }
+        range("sim.settle_s", self.sim.settle_s, 0.0, 60.0)?;
+        finite("sim.start_xy_m", &self.sim.start_xy_m)?;
+        range("sim.start_yaw_deg", self.sim.start_yaw_deg, -360.0, 360.0)?;
+
+        if self.recorder.path.is_empty() {
+            return Err(("recorder.path".into(), "must not be empty".into()));
+        }
+        if !(1..=65536).contains(&self.recorder.chunk_kib) {
+            return Err(("recorder.chunk_kib".into(), "must be in [1, 65536]".into()));
+        }
+        Ok(())
+    }
+}

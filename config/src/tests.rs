@@ -1,0 +1,107 @@
+use super::*;
+
+#[test]
+fn empty_file_gives_documented_defaults() {
+    let cfg = from_str("", "empty.toml", &[]).unwrap();
+    assert_eq!(cfg.stack.control_hz, 100.0);
+    assert_eq!(cfg.stack.physics_hz, 1000.0);
+    assert_eq!(cfg.stack.substeps(), 10);
+    assert_eq!(cfg.rover.body_mass_kg, 7.4);
+    assert_eq!(cfg.rover.wheel_diameter_m, 0.15);
+    assert_eq!(cfg.controller.speed_mps, 0.1);
+    assert_eq!(cfg.terrain.friction, 0.7);
+    assert_eq!(cfg.process_table().len(), PROCESS_NAMES.len());
+    assert!(cfg.process_table().iter().all(|p| p.enabled));
+}
+
+#[test]
+fn unknown_key_is_named_with_its_line() {
+    let err = from_str("[stack]\ncontrol_hz = 100\nbogus = 3\n", "l.toml", &[]).unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains("l.toml"), "{msg}");
+    assert!(msg.contains("bogus"), "{msg}");
+    assert!(msg.contains("line 3"), "{msg}");
+}
+
+#[test]
+fn syntax_error_names_the_line() {
+    let msg = from_str("[stack]\ncontrol_hz = = 1\n", "s.toml", &[])
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("s.toml") && msg.contains("line 2"), "{msg}");
+}
+
+#[test]
+fn negative_rate_is_rejected_by_key() {
+    let msg = from_str("[stack]\ncontrol_hz = -5\n", "n.toml", &[])
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("stack.control_hz"), "{msg}");
+}
+
+#[test]
+fn physics_rate_must_be_a_multiple() {
+    let msg = from_str("[stack]\nphysics_hz = 1050\n", "m.toml", &[])
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("stack.physics_hz"), "{msg}");
+}
+
+#[test]
+fn overrides_use_toml_syntax_and_bare_words() {
+    let cfg = from_str(
+        "",
+        "o.toml",
+        &[
+            "stack.seed=42".into(),
+            "controller.mode=speed-sync".into(),
+            "terrain.origin_m=[1.5, -2]".into(),
+            "recorder.path=\"x/y.mcap\"".into(),
+        ],
+    )
+    .unwrap();
+    assert_eq!(cfg.stack.seed, 42);
+    assert_eq!(cfg.controller.mode, ControllerMode::SpeedSync);
+    assert_eq!(cfg.terrain.origin_m, [1.5, -2.0]);
+    assert_eq!(cfg.recorder.path, "x/y.mcap");
+}
+
+#[test]
+fn override_of_unknown_key_is_an_error() {
+    let msg = from_str("", "o.toml", &["stack.nope=1".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("nope"), "{msg}");
+}
+
+#[test]
+fn process_overrides_address_entries_by_name() {
+    let text = "[[process]]\nname = \"simulator\"\n[[process]]\nname = \"recorder\"\n";
+    let cfg = from_str(text, "p.toml", &["process.recorder.enabled=false".into()]).unwrap();
+    assert!(cfg.enabled("simulator"));
+    assert!(!cfg.enabled("recorder"));
+    assert!(
+        !cfg.enabled("controller"),
+        "unlisted processes are disabled"
+    );
+}
+
+#[test]
+fn unknown_process_is_rejected() {
+    let msg = from_str("[[process]]\nname = \"planner\"\n", "u.toml", &[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("process[0].name") && msg.contains("planner"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn fork_spring_moment_grows_as_the_wheel_rises() {
+    let r = Rover::default();
+    assert!(r.fork_spring_moment(0.1) > r.fork_spring_moment(0.0));
+    let k = r.fork_torsional_stiffness();
+    let d = r.fork_spring_moment(0.01) - r.fork_spring_moment(0.0);
+    assert!((d - 0.01 * k).abs() < 1e-12);
+}

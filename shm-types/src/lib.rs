@@ -1,0 +1,363 @@
+//! The shared contract: every sample exchanged between processes, the topic names and the wheel
+//! order. Defined once, here, because iceoryx2 ties a service to its payload's type name: a type
+//! defined twice (or changed without bumping its version) fails to connect instead of reading
+//! garbage.
+//!
+//! Every payload is `#[repr(C)]`, heap-free and [`ZeroCopySend`], named `rover.<Topic>.v<N>`, and
+//! starts with the same [`Header`]. Units are SI (m, s, N, N·m, rad). Arrays of six are in
+//! [`Wheel`] order: front, left-front, left-rear, right-front, right-rear, rear.
+
+use iceoryx2::prelude::ZeroCopySend;
+use schemars::JsonSchema;
+use serde::Serialize;
+
+mod topics;
+mod wheel;
+
+pub use topics::*;
+pub use wheel::*;
+
+/// Number of tactile sensors around each wheel rim.
+pub const TACTILE_SENSORS: usize = 16;
+
+/// Common header of every sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.Header.v1")]
+pub struct Header {
+    /// Control tick this sample belongs to.
+    pub tick: u64,
+    /// Monotonic time (ns) at which this sample was produced.
+    pub stamp_ns: u64,
+    /// Monotonic time (ns) of the sensor sample that started this tick (end-to-end latency).
+    pub origin_ns: u64,
+    /// Producer incarnation: process id in the high 32 bits, restart count in the low 32.
+    pub incarnation: u64,
+}
+
+/// Raw device readings from the rover hardware (or the simulator playing it): `rover/hw/sensors`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.HwSensors.v1")]
+pub struct HwSensors {
+    /// Common header.
+    pub header: Header,
+    /// Wheel encoder counts (cumulative, [`Wheel`] order, forward positive).
+    pub encoder_counts: [i64; WHEELS],
+    /// Absolute angle sensors of the left and right bogie (counts of one turn).
+    pub bogie_counts: [u32; 2],
+    /// Absolute angle sensor of the fork (counts of one turn).
+    pub fork_counts: u32,
+    /// Padding, always 0.
+    pub reserved: u32,
+    /// Accelerometer (counts, body frame x forward, y left, z up; specific force).
+    pub accel_counts: [i32; 3],
+    /// Gyro (counts, body frame).
+    pub gyro_counts: [i32; 3],
+    /// Tactile sensors per wheel (counts); sensor j sits at angle 2πj/16 around the rim,
+    /// measured from straight down in the wheel carrier frame, positive towards the front.
+    pub tactile_counts: [[u16; TACTILE_SENSORS]; WHEELS],
+}
+
+/// Sensor readings in SI units, validated: `rover/sensors`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.Sensors.v1")]
+pub struct Sensors {
+    /// Common header.
+    pub header: Header,
+    /// Wheel angles (rad, cumulative).
+    pub wheel_angle_rad: [f64; WHEELS],
+    /// Wheel angular rates over the last tick (rad/s).
+    pub wheel_rate_rad_s: [f64; WHEELS],
+    /// Left and right bogie angles (rad, front wheel up positive).
+    pub bogie_rad: [f64; 2],
+    /// Fork angle (rad, front wheel up positive).
+    pub fork_rad: f64,
+    /// Specific force (m/s², body frame).
+    pub accel_mps2: [f64; 3],
+    /// Angular rate (rad/s, body frame).
+    pub gyro_rad_s: [f64; 3],
+    /// Tactile readings as a fraction of full scale (0..1).
+    pub tactile: [[f32; TACTILE_SENSORS]; WHEELS],
+    /// Time since the previous sample (s).
+    pub dt_s: f64,
+    /// Validity bits, see [`sensor_valid`]; a set bit means the channel is good.
+    pub valid: u32,
+    /// Periods the metronome skipped because it woke late (real-time mode, cumulative).
+    pub missed_periods: u32,
+}
+
+/// Validity bits of [`Sensors::valid`] and [`State::valid`].
+pub mod sensor_valid {
+    /// Bit of wheel i's encoder (bits 0..6).
+    pub const fn encoder(i: usize) -> u32 {
+        1 << i
+    }
+    /// Bit of wheel i's tactile array (bits 6..12).
+    pub const fn tactile(i: usize) -> u32 {
+        1 << (6 + i)
+    }
+    /// Bogie angle sensors.
+    pub const BOGIE: u32 = 1 << 12;
+    /// Fork angle sensor.
+    pub const FORK: u32 = 1 << 13;
+    /// Accelerometer.
+    pub const ACCEL: u32 = 1 << 14;
+    /// Gyro.
+    pub const GYRO: u32 = 1 << 15;
+    /// Every channel good.
+    pub const ALL: u32 = (1 << 16) - 1;
+}
+
+/// Where a contact angle came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.ContactSource.v1")]
+pub enum ContactSource {
+    /// Weighted circular mean of this tick's tactile readings.
+    Tactile = 0,
+    /// The wheel touched nothing this tick: the previous angle is held.
+    Held = 1,
+    /// No reading yet: the nominal angle (0) is used.
+    Nominal = 2,
+}
+
+/// The rover state vector s of the paper plus the speed estimate: `rover/state`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.State.v1")]
+pub struct State {
+    /// Common header.
+    pub header: Header,
+    /// Wheel–ground contact angles (rad, relative to the body, from straight down, positive
+    /// towards the front).
+    pub contact_angle_rad: [f64; WHEELS],
+    /// Source of each contact angle.
+    pub contact_source: [ContactSource; WHEELS],
+    /// Left and right bogie angles (rad).
+    pub bogie_rad: [f64; 2],
+    /// Fork angle (rad).
+    pub fork_rad: f64,
+    /// Roll (rad, left side up positive).
+    pub roll_rad: f64,
+    /// Pitch (rad, nose up positive).
+    pub pitch_rad: f64,
+    /// Estimated rover speed Vr along the body x axis (m/s).
+    pub speed_mps: f64,
+    /// Validity bits ([`sensor_valid`] bits of the inputs that were good).
+    pub valid: u32,
+    /// Number of wheels whose odometry was rejected as slipping this tick.
+    pub rejected_wheels: u32,
+}
+
+/// Which method produced the torques.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.Solver.v1")]
+pub enum Solver {
+    /// Equal torques on every wheel.
+    Equal = 0,
+    /// The paper's heuristic chain.
+    Paper = 1,
+    /// Exact quasi-convex optimum (linear programmes).
+    Exact = 2,
+    /// Exact with second-order cones for the lateral forces.
+    Exact3d = 3,
+}
+
+/// Outcome of an optimisation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.SolveStatus.v1")]
+pub enum SolveStatus {
+    /// Equal torques, satisfying the constraints (no optimisation performed).
+    EqualTorques = 0,
+    /// Optimal within tolerance.
+    Optimal = 1,
+    /// A feasible but not certified-optimal answer (iteration limit).
+    Feasible = 2,
+    /// No torques satisfy saturation and N ≥ N_min: the least-bad answer is published.
+    Infeasible = 3,
+    /// The model is singular for this state: equal torques are published.
+    Degenerate = 4,
+    /// The input state was invalid: equal torques are published.
+    BadInput = 5,
+}
+
+/// Optimal wheel torques and the forces they imply: `rover/torques`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.Torques.v1")]
+pub struct Torques {
+    /// Common header.
+    pub header: Header,
+    /// Solver that ran.
+    pub solver: Solver,
+    /// Its outcome.
+    pub status: SolveStatus,
+    /// Quasi-static torques Mo (N·m, forward positive).
+    pub torque_nm: [f64; WHEELS],
+    /// Predicted normal forces (N).
+    pub normal_n: [f64; WHEELS],
+    /// Predicted traction forces (N).
+    pub traction_n: [f64; WHEELS],
+    /// Predicted lateral forces on the front and rear wheels (N).
+    pub lateral_n: [f64; 2],
+    /// Achieved max |T|/N (the friction coefficient these torques need).
+    pub mu: f64,
+    /// Certified lower bound on the optimum (equal to `mu` when not certified: see status).
+    pub lower_bound: f64,
+    /// Wall-clock solve time (ns).
+    pub solve_ns: u64,
+    /// Solver iterations (LPs, or fixed-point/gradient steps).
+    pub iterations: u32,
+    /// Padding, always 0.
+    pub reserved2: u32,
+}
+
+/// Controller that produced a wheel command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.ControlMode.v1")]
+pub enum ControlMode {
+    /// Optimal torques plus normal-force-distributed velocity correction (the paper).
+    Torque = 0,
+    /// Per-wheel speed PID.
+    Speed = 1,
+    /// Per-wheel speed PID with velocity synchronisation.
+    SpeedSync = 2,
+}
+
+/// Health of a wheel command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.CommandStatus.v1")]
+pub enum CommandStatus {
+    /// All inputs fresh.
+    Normal = 0,
+    /// The optimiser's output was stale or unusable: equal distribution was used.
+    Degraded = 1,
+    /// The state was invalid: zero correction.
+    NoState = 2,
+}
+
+/// Wheel torque command of the controller: `rover/wheel_cmd`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.WheelCmd.v1")]
+pub struct WheelCmd {
+    /// Common header.
+    pub header: Header,
+    /// Controller that produced it.
+    pub mode: ControlMode,
+    /// Its health.
+    pub status: CommandStatus,
+    /// Commanded torque per wheel (N·m), saturated.
+    pub torque_nm: [f64; WHEELS],
+    /// Quasi-static part Mo (torque mode).
+    pub optimal_nm: [f64; WHEELS],
+    /// Correction part Mw (torque mode) or PID output (speed modes).
+    pub correction_nm: [f64; WHEELS],
+    /// Velocity PID output Mc (torque mode).
+    pub mc_nm: f64,
+    /// Speed error Vd − Vr (m/s).
+    pub speed_error_mps: f64,
+    /// Per-wheel speed set-points (rad/s, speed modes; nominal in torque mode).
+    pub wheel_setpoint_rad_s: [f64; WHEELS],
+    /// Bit i set: wheel i flagged as deviating by the synchronisation layer.
+    pub sync_flags: u32,
+    /// Padding, always 0.
+    pub reserved2: u32,
+}
+
+/// State of the motor driver's safety latch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.DriverState.v1")]
+pub enum DriverState {
+    /// Waiting for the first command.
+    Idle = 0,
+    /// Following commands.
+    Armed = 1,
+    /// Safe state: zero torque.
+    SafeZeroTorque = 2,
+    /// Safe state: braking.
+    SafeBrake = 3,
+}
+
+/// Torques sent to the motor amplifiers: `rover/hw/motors`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.HwMotors.v1")]
+pub struct HwMotors {
+    /// Common header.
+    pub header: Header,
+    /// Driver state.
+    pub state: DriverState,
+    /// Padding, always 0.
+    pub reserved: u32,
+    /// Torque per wheel (N·m) after limits; in the brake state, the brake torque.
+    pub torque_nm: [f64; WHEELS],
+    /// Tick of the command these torques follow (u64::MAX when none).
+    pub command_tick: u64,
+    /// Commands that missed their deadline (cumulative).
+    pub missed_deadlines: u64,
+}
+
+/// Ground truth from the simulator: `sim/truth`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.SimTruth.v1")]
+pub struct SimTruth {
+    /// Common header.
+    pub header: Header,
+    /// Simulated time since tick 0 (s).
+    pub time_s: f64,
+    /// Body reference point (world, m).
+    pub position_m: [f64; 3],
+    /// Body orientation quaternion (w, x, y, z), world from body.
+    pub orientation: [f64; 4],
+    /// Roll, pitch (nose up positive), yaw (rad).
+    pub rpy_rad: [f64; 3],
+    /// Body linear velocity (world, m/s).
+    pub velocity_mps: [f64; 3],
+    /// Body angular velocity (world, rad/s).
+    pub angular_velocity_rad_s: [f64; 3],
+    /// Forward speed along the body x axis (m/s).
+    pub speed_mps: f64,
+    /// Path length travelled by the body reference point since tick 0 (m).
+    pub distance_m: f64,
+    /// Wheel centres (world, m).
+    pub wheel_center_m: [[f64; 3]; WHEELS],
+    /// Wheel angle about its axle relative to its carrier (rad, cumulative).
+    pub wheel_angle_rad: [f64; WHEELS],
+    /// True wheel displacement over the last tick, Δw of equation (8) (m).
+    pub wheel_disp_m: [f64; WHEELS],
+    /// Slip over the last tick, s = Δw − Δθ·R of equation (8) (m).
+    pub wheel_slip_m: [f64; WHEELS],
+    /// Σ|s| per wheel since tick 0 (m); the sum over wheels is S of equation (9).
+    pub wheel_slip_total_m: [f64; WHEELS],
+    /// Contact normal force per wheel (N).
+    pub normal_n: [f64; WHEELS],
+    /// Contact traction force per wheel, along the wheel's rolling direction (N).
+    pub traction_n: [f64; WHEELS],
+    /// Contact lateral force per wheel, along its axle (N).
+    pub lateral_n: [f64; WHEELS],
+    /// True contact angle per wheel from the contact geometry (rad, relative to the body).
+    pub contact_angle_rad: [f64; WHEELS],
+    /// Left and right bogie angles (rad).
+    pub bogie_rad: [f64; 2],
+    /// Fork angle (rad).
+    pub fork_rad: f64,
+    /// Torque actually applied by each motor this tick (N·m).
+    pub applied_torque_nm: [f64; WHEELS],
+    /// Mechanical energy delivered by the motors since tick 0 (J, Σ max(0, M·ω)·dt).
+    pub motor_energy_j: f64,
+    /// Bit i set: wheel i touched the ground this tick.
+    pub contact_mask: u32,
+    /// 1 once the run's end condition (distance or duration) has been reached.
+    pub finished: u32,
+    /// Ticks at which no motor command arrived in time (cumulative).
+    pub missed_commands: u64,
+}

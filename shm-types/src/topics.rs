@@ -1,0 +1,69 @@
+//! Topic names and who publishes and subscribes to them.
+
+/// A topic of the stack: its name (after the run's prefix) and its endpoints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Topic {
+    /// Name under the prefix, e.g. `rover/state`.
+    pub name: &'static str,
+    /// The process that publishes it.
+    pub publisher: &'static str,
+    /// The processes that subscribe to it (besides the recorder, which takes every topic, and
+    /// the launcher, which watches [`SIM_TRUTH`], [`HW_MOTORS`] and [`SENSORS`]).
+    pub subscribers: &'static [&'static str],
+}
+
+/// Raw device readings.
+pub const HW_SENSORS: Topic = Topic {
+    name: "rover/hw/sensors",
+    publisher: "simulator",
+    subscribers: &["sensor", "motor-driver"],
+};
+/// Motor amplifier commands.
+pub const HW_MOTORS: Topic = Topic {
+    name: "rover/hw/motors",
+    publisher: "motor-driver",
+    subscribers: &["simulator"],
+};
+/// Validated SI sensor readings.
+pub const SENSORS: Topic = Topic {
+    name: "rover/sensors",
+    publisher: "sensor",
+    subscribers: &["estimator"],
+};
+/// State vector and speed estimate.
+pub const STATE: Topic = Topic {
+    name: "rover/state",
+    publisher: "estimator",
+    subscribers: &["optimiser", "controller"],
+};
+/// Optimal torques.
+pub const TORQUES: Topic = Topic {
+    name: "rover/torques",
+    publisher: "optimiser",
+    subscribers: &["controller"],
+};
+/// Controller wheel command.
+pub const WHEEL_CMD: Topic = Topic {
+    name: "rover/wheel_cmd",
+    publisher: "controller",
+    subscribers: &["motor-driver"],
+};
+/// Simulator ground truth.
+pub const SIM_TRUTH: Topic = Topic {
+    name: "sim/truth",
+    publisher: "simulator",
+    subscribers: &[],
+};
+
+/// Every topic, in data-flow order.
+pub const ALL_TOPICS: [Topic; 7] = [
+    HW_SENSORS, SENSORS, STATE, TORQUES, WHEEL_CMD, HW_MOTORS, SIM_TRUTH,
+];
+
+/// Topics the launcher subscribes to, for progress and the summary.
+pub const LAUNCHER_TOPICS: [Topic; 3] = [SIM_TRUTH, HW_MOTORS, SENSORS];
+
+/// The full service name of a topic for a run prefix: `<prefix>/<topic>`.
+pub fn service_name(prefix: &str, topic: &Topic) -> String {
+    format!("{prefix}/{}", topic.name)
+}
