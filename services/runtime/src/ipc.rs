@@ -1,0 +1,424 @@
+//! Ports: every topic is a publish-subscribe service plus an event service of the same name, both
+//! opened here with the same settings, so every process (and a restarted one) agrees on them.
+
+use crate::{RuntimeError, resources::iceoryx_config, signals::terminating};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use shm_types::{Header, Topic};
+use std::fmt::Debug;
+use std::time::{Duration, Instant};
+
+/// Publishers per service: the live one plus a restarted one beside its dead predecessor.
+const MAX_PUBLISHERS: usize = 3;
+/// Subscribers per service: the consumers, the recorder, the launcher, and restarted ones.
+const MAX_SUBSCRIBERS: usize = 12;
+/// Nodes per service.
+const MAX_NODES: usize = 24;
+/// Largest subscriber buffer (the recorder's): ticks the recorder may lag before losing samples.
+pub(crate) const MAX_BUFFER: usize = 1024;
+/// Buffer of control-path subscribers: they want the latest value, not a backlog.
+const CONTROL_BUFFER: usize = 4;
+
+/// A process's connection to the run: its node, service prefix and identity.
+pub struct Runtime {
+    node: Node<ipc::Service>,
+    prefix: String,
+    name: String,
+    incarnation: u64,
+}
+
+impl Debug for Runtime {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Runtime")
+            .field("prefix", &self.prefix)
+            .field("name", &self.name)
+            .finish()
+    }
+}
+
+/// Why [`Input::wait`] returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wake {
+    /// At least one sample is waiting.
+    Input,
+    /// The timeout passed with nothing new.
+    Timeout,
+    /// SIGINT/SIGTERM: the loop should end.
+    Terminate,
+}
+
+/// Payloads that can cross process boundaries.
+pub trait Payload: Debug + ZeroCopySend + Copy + 'static {}
+impl<T: Debug + ZeroCopySend + Copy + 'static> Payload for T {}
+
+impl Runtime {
+    /// Creates this process's node in the run named by `prefix`. Dead nodes of earlier
+    /// incarnations are cleaned up by iceoryx2 as services are opened.
+    pub fn new(prefix: &str, name: &str) -> Result<Self, RuntimeError> {
+        let config = iceoryx_config(prefix);
+        let err = |m: String| RuntimeError::Node {
+            node: name.to_string(),
+            message: m,
+        };
+        let node_name = NodeName::new(name).map_err(|e| err(format!("{e:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| err(format!("{e:?}")))?;
+        Ok(Self {
+            node,
+            prefix: prefix.to_string(),
+            name: name.to_string(),
+            incarnation: crate::incarnation(),
+        })
+    }
+
+    /// The run's service prefix.
+    pub fn prefix(&self) -> &str {
+        &self.prefix
+    }
+
+    /// A header for a sample of `tick`, stamped now.
+    pub fn header(&self, tick: u64, origin_ns: u64) -> Header {
+        Header {
+            tick,
+            stamp_ns: crate::monotonic_ns(),
+            origin_ns,
+            incarnation: self.incarnation,
+        }
+    }
+
+    fn pubsub<T: Payload>(
+        &self,
+        topic: &Topic,
+    ) -> Result<(String, PubSubFactory<ipc::Service, T, ()>), RuntimeError> {
+        let full = shm_types::service_name(&self.prefix, topic);
+        let name = ServiceName::new(&full).map_err(|e| RuntimeError::Service {
+            service: full.clone(),
+            message: format!("{e:?}"),
+        })?;
+        let factory = self
+            .node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_nodes(MAX_NODES)
+            .subscriber_max_buffer_size(MAX_BUFFER)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| RuntimeError::Service {
+                service: full.clone(),
+                message: format!("{e:?} (a payload type of another version, or settings that differ, use this name)"),
+            })?;
+        Ok((full, factory))
+    }
+
+    fn event(
+        &self,
+        full: &str,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, RuntimeError>
+    {
+        let name = ServiceName::new(full).map_err(|e| RuntimeError::Service {
+            service: full.to_string(),
+            message: format!("{e:?}"),
+        })?;
+        self.node
+            .service_builder(&name)
+            .event()
+            .max_notifiers(MAX_PUBLISHERS + 1)
+            .max_listeners(MAX_SUBSCRIBERS)
+            .max_nodes(MAX_NODES)
+            .open_or_create()
+            .map_err(|e| RuntimeError::Service {
+                service: format!("{full} (event)"),
+                message: format!("{e:?}"),
+            })
+    }
+
+    /// A control-path input: small latest-value buffer, woken by the publisher's event.
+    pub fn input<T: Payload>(&self, topic: &Topic) -> Result<Input<T>, RuntimeError> {
+        self.input_buffered(topic, CONTROL_BUFFER)
+    }
+
+    /// An input with a deep buffer (the recorder: it must not lose samples while it writes).
+    pub fn input_buffered<T: Payload>(
+        &self,
+        topic: &Topic,
+        buffer: usize,
+    ) -> Result<Input<T>, RuntimeError> {
+        let (full, factory) = self.pubsub::<T>(topic)?;
+        let port_err = |port, e: String| RuntimeError::Port {
+            port,
+            service: full.clone(),
+            message: e,
+        };
+        let subscriber = factory
+            .subscriber_builder()
+            .buffer_size(buffer.min(MAX_BUFFER))
+            .create()
+            .map_err(|e| port_err("subscriber", format!("{e:?}")))?;
+        let listener = self
+            .event(&full)?
+            .listener_builder()
+            .create()
+            .map_err(|e| port_err("listener", format!("{e:?}")))?;
+        Ok(Input {
+            service: full,
+            subscriber,
+            listener,
+            latest: None,
+        })
+    }
+
+    /// An output: publisher plus notifier.
+    pub fn output<T: Payload>(&self, topic: &Topic) -> Result<Output<T>, RuntimeError> {
+        let (full, factory) = self.pubsub::<T>(topic)?;
+        let port_err = |port, e: String| RuntimeError::Port {
+            port,
+            service: full.clone(),
+            message: e,
+        };
+        let publisher = factory
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_err("publisher", format!("{e:?}")))?;
+        let notifier = self
+            .event(&full)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_err("notifier", format!("{e:?}")))?;
+        Ok(Output {
+            service: full,
+            factory,
+            publisher,
+            notifier,
+        })
+    }
+
+    /// Blocks until every topic has the publishers and subscribers `expected` lists (topic,
+    /// publishers, subscribers), so tick 0 is seen by everyone. Polls every 2 ms: start-up only.
+    pub fn wait_for_peers(
+        &self,
+        expected: &[(Topic, usize, usize)],
+        timeout: Duration,
+    ) -> Result<(), RuntimeError> {
+        let start = Instant::now();
+        loop {
+            let mut missing = Vec::new();
+            for (topic, pubs, subs) in expected {
+                let (have_p, have_s) = self.counts(topic)?;
+                if have_p < *pubs || have_s < *subs {
+                    missing.push(format!(
+                        "{} ({have_p}/{pubs} publishers, {have_s}/{subs} subscribers)",
+                        shm_types::service_name(&self.prefix, topic)
+                    ));
+                }
+            }
+            if missing.is_empty() {
+                return Ok(());
+            }
+            if terminating() || start.elapsed() > timeout {
+                return Err(RuntimeError::Timeout {
+                    what: format!("peers: {}", missing.join(", ")),
+                });
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    /// (publishers, subscribers) currently connected to a topic.
+    pub fn counts(&self, topic: &Topic) -> Result<(usize, usize), RuntimeError> {
+        use shm_types::*;
+        macro_rules! c {
+            ($t:ty) => {{
+                let (_, f) = self.pubsub::<$t>(topic)?;
+                let d = f.dynamic_config();
+                (d.number_of_publishers(), d.number_of_subscribers())
+            }};
+        }
+        Ok(match topic.name {
+            n if n == HW_SENSORS.name => c!(HwSensors),
+            n if n == SENSORS.name => c!(Sensors),
+            n if n == STATE.name => c!(State),
+            n if n == TORQUES.name => c!(Torques),
+            n if n == WHEEL_CMD.name => c!(WheelCmd),
+            n if n == HW_MOTORS.name => c!(HwMotors),
+            n if n == SIM_TRUTH.name => c!(SimTruth),
+            other => {
+                return Err(RuntimeError::Service {
+                    service: other.to_string(),
+                    message: "not a topic of this stack".into(),
+                });
+            }
+        })
+    }
+}
+
+/// A subscribed topic with its wake-up listener.
+pub struct Input<T: Payload> {
+    service: String,
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Listener<ipc::Service>,
+    latest: Option<T>,
+}
+
+impl<T: Payload> Debug for Input<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Input")
+            .field("service", &self.service)
+            .finish()
+    }
+}
+
+impl<T: Payload> Input<T> {
+    /// Full service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
+    /// The next sample in arrival order, if any (copied out of shared memory).
+    pub fn take(&mut self) -> Result<Option<T>, RuntimeError> {
+        match self.subscriber.receive() {
+            Ok(Some(s)) => {
+                let v = *s.payload();
+                self.latest = Some(v);
+                Ok(Some(v))
+            }
+            Ok(None) => Ok(None),
+            Err(e) => Err(RuntimeError::Io {
+                op: "receive",
+                service: self.service.clone(),
+                message: format!("{e:?}"),
+            }),
+        }
+    }
+
+    /// Drains the buffer and returns the newest sample ever received (latest-value semantics).
+    pub fn latest(&mut self) -> Result<Option<T>, RuntimeError> {
+        while self.take()?.is_some() {}
+        Ok(self.latest)
+    }
+
+    /// The newest sample received so far, without receiving.
+    pub fn cached(&self) -> Option<T> {
+        self.latest
+    }
+
+    /// Waits for a sample or the timeout; event-driven (no polling). Returns at once when a
+    /// sample is already waiting.
+    pub fn wait(&mut self, timeout: Duration) -> Result<Wake, RuntimeError> {
+        if terminating() {
+            return Ok(Wake::Terminate);
+        }
+        if self.has_samples()? {
+            return Ok(Wake::Input);
+        }
+        let r = self.listener.timed_wait(|_| {}, timeout);
+        if terminating() {
+            return Ok(Wake::Terminate);
+        }
+        if let Err(e) = r {
+            return Err(RuntimeError::Io {
+                op: "wait",
+                service: self.service.clone(),
+                message: format!("{e:?}"),
+            });
+        }
+        // Drain any further wake-ups so the next wait blocks until a new event.
+        let _ = self.listener.try_wait(|_| {});
+        Ok(if self.has_samples()? {
+            Wake::Input
+        } else {
+            Wake::Timeout
+        })
+    }
+
+    /// Receives until a sample satisfies `pred` (returned) or `timeout` passes (None). Every
+    /// sample seen updates [`Input::cached`].
+    pub fn wait_until(
+        &mut self,
+        timeout: Duration,
+        mut pred: impl FnMut(&T) -> bool,
+    ) -> Result<Option<T>, RuntimeError> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            while let Some(v) = self.take()? {
+                if pred(&v) {
+                    return Ok(Some(v));
+                }
+            }
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Ok(None);
+            }
+            if self.wait(left)? == Wake::Terminate {
+                return Ok(None);
+            }
+        }
+    }
+
+    fn has_samples(&self) -> Result<bool, RuntimeError> {
+        self.subscriber.has_samples().map_err(|e| RuntimeError::Io {
+            op: "has_samples",
+            service: self.service.clone(),
+            message: format!("{e:?}"),
+        })
+    }
+}
+
+/// A published topic with its notifier.
+pub struct Output<T: Payload> {
+    service: String,
+    factory: PubSubFactory<ipc::Service, T, ()>,
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Notifier<ipc::Service>,
+}
+
+impl<T: Payload> Debug for Output<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Output")
+            .field("service", &self.service)
+            .finish()
+    }
+}
+
+impl<T: Payload> Output<T> {
+    /// Full service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
+    /// Copies `value` into a loaned shared-memory sample, sends it and wakes the subscribers.
+    pub fn publish(&self, value: &T) -> Result<(), RuntimeError> {
+        let io = |op, e: String| RuntimeError::Io {
+            op,
+            service: self.service.clone(),
+            message: e,
+        };
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| io("loan", format!("{e:?}")))?;
+        sample
+            .write_payload(*value)
+            .send()
+            .map_err(|e| io("send", format!("{e:?}")))?;
+        self.notifier
+            .notify()
+            .map_err(|e| io("notify", format!("{e:?}")))?;
+        Ok(())
+    }
+
+    /// Subscribers currently connected.
+    pub fn subscribers(&self) -> usize {
+        self.factory.dynamic_config().number_of_subscribers()
+    }
+}

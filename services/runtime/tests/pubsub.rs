@@ -1,0 +1,79 @@
+//! Publish, wake and receive across two runtimes of one run; resources vanish after clean-up.
+
+use rover_runtime::{Runtime, Wake, cleanup_run, run_files};
+use shm_types::{ContactSource, Header, STATE, State, WHEELS};
+use std::time::Duration;
+
+fn state(tick: u64) -> State {
+    State {
+        header: Header {
+            tick,
+            ..Default::default()
+        },
+        contact_angle_rad: [0.1; WHEELS],
+        contact_source: [ContactSource::Tactile; WHEELS],
+        bogie_rad: [0.0; 2],
+        fork_rad: 0.0,
+        roll_rad: 0.0,
+        pitch_rad: 0.0,
+        speed_mps: 0.1,
+        valid: 0,
+        rejected_wheels: 0,
+    }
+}
+
+#[test]
+fn samples_arrive_in_order_and_wake_the_listener() {
+    let prefix = format!("rt_pubsub_{}", std::process::id());
+    {
+        let a = Runtime::new(&prefix, "producer").unwrap();
+        let b = Runtime::new(&prefix, "consumer").unwrap();
+        let out = a.output::<State>(&STATE).unwrap();
+        let mut inp = b.input::<State>(&STATE).unwrap();
+        assert_eq!(a.counts(&STATE).unwrap(), (1, 1));
+        assert_eq!(inp.wait(Duration::from_millis(1)).unwrap(), Wake::Timeout);
+        out.publish(&state(1)).unwrap();
+        out.publish(&state(2)).unwrap();
+        assert_eq!(inp.wait(Duration::from_secs(1)).unwrap(), Wake::Input);
+        assert_eq!(inp.take().unwrap().unwrap().header.tick, 1);
+        assert_eq!(inp.latest().unwrap().unwrap().header.tick, 2);
+        let got = inp
+            .wait_until(Duration::from_millis(20), |s| s.header.tick == 3)
+            .unwrap();
+        assert!(got.is_none());
+        assert!(!run_files(&prefix).is_empty());
+    }
+    cleanup_run(&prefix);
+    assert!(
+        run_files(&prefix).is_empty(),
+        "left: {:?}",
+        run_files(&prefix)
+    );
+}
+
+/// A publisher that goes away takes its unread samples with it: this is why the launcher stops
+/// the recorder (which drains its buffers on SIGTERM) before anything else.
+#[test]
+fn unread_samples_vanish_with_their_publisher() {
+    let prefix = format!("rt_survive_{}", std::process::id());
+    {
+        let b = Runtime::new(&prefix, "consumer").unwrap();
+        let mut inp = b.input_buffered::<State>(&STATE, 64).unwrap();
+        {
+            let a = Runtime::new(&prefix, "producer").unwrap();
+            let out = a.output::<State>(&STATE).unwrap();
+            for t in 0..10 {
+                out.publish(&state(t)).unwrap();
+            }
+        }
+        let mut ticks = Vec::new();
+        while let Some(s) = inp.take().unwrap() {
+            ticks.push(s.header.tick);
+        }
+        assert!(
+            ticks.is_empty(),
+            "iceoryx2 now keeps samples of a dropped publisher: {ticks:?}"
+        );
+    }
+    cleanup_run(&prefix);
+}

@@ -1,0 +1,146 @@
+//! The end-of-run summary: what scripts read (`--summary-json`) and what a person sees.
+
+use rover_config::LaunchConfig;
+use serde::Serialize;
+use shm_types::{HwMotors, SimTruth, WHEEL_NAMES, WHEELS};
+use std::collections::BTreeMap;
+
+/// Numbers of one run, taken from the last ground-truth, motor and sensor samples.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Summary {
+    /// `torque`, `speed` or `speed-sync`.
+    pub controller_mode: String,
+    /// `lockstep` or `realtime`.
+    pub stack_mode: String,
+    /// Terrain kind.
+    pub terrain: String,
+    /// Run seed.
+    pub seed: u64,
+    /// Service prefix of the run.
+    pub prefix: String,
+    /// Path length of the body reference point (m).
+    pub distance_m: f64,
+    /// Simulated time (s).
+    pub duration_s: f64,
+    /// Control ticks run.
+    pub ticks: u64,
+    /// S of equation (9): Σ over wheels and ticks of |slip| (m).
+    pub total_slip_m: f64,
+    /// Σ|slip| per wheel, in wheel order (m).
+    pub wheel_slip_m: [f64; WHEELS],
+    /// Final body position (world, m).
+    pub final_position_m: [f64; 3],
+    /// Motor-driver deadline misses plus metronome periods skipped.
+    pub missed_deadlines: u64,
+    /// Ticks the simulator stepped without a motor command.
+    pub missed_commands: u64,
+    /// Process restarts.
+    pub restarts: u32,
+    /// Restarts per process.
+    pub restarts_by_process: BTreeMap<String, u32>,
+    /// Mechanical energy delivered by the motors (J).
+    pub motor_energy_j: f64,
+    /// The MCAP trace (empty when the recorder was disabled).
+    pub mcap: String,
+    /// Wall-clock time of the run, start-up to stop (s).
+    pub wall_time_s: f64,
+    /// Simulated seconds per wall-clock second.
+    pub realtime_factor: f64,
+    /// Whether the scenario's end condition was reached.
+    pub finished: bool,
+    /// Why the run ended.
+    pub end_reason: String,
+}
+
+impl Summary {
+    /// Builds the summary from the last samples seen.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        cfg: &LaunchConfig,
+        truth: Option<&SimTruth>,
+        motors: Option<&HwMotors>,
+        metronome_missed: u64,
+        restarts: BTreeMap<String, u32>,
+        wall_time_s: f64,
+        end_reason: &str,
+    ) -> Self {
+        let (distance, time, ticks, slip, pos, missed_cmd, energy, finished) = match truth {
+            Some(t) => (
+                t.distance_m,
+                t.time_s,
+                t.header.tick + 1,
+                t.wheel_slip_total_m,
+                t.position_m,
+                t.missed_commands,
+                t.motor_energy_j,
+                t.finished != 0,
+            ),
+            None => (0.0, 0.0, 0, [0.0; WHEELS], [0.0; 3], 0, 0.0, false),
+        };
+        let missed = motors.map_or(0, |m| m.missed_deadlines) + metronome_missed;
+        Self {
+            controller_mode: cfg.controller.mode.as_str().into(),
+            stack_mode: format!("{:?}", cfg.stack.mode).to_lowercase(),
+            terrain: format!("{:?}", cfg.terrain.kind).to_lowercase(),
+            seed: cfg.stack.seed,
+            prefix: cfg.stack.prefix.clone(),
+            distance_m: distance,
+            duration_s: time,
+            ticks,
+            total_slip_m: slip.iter().sum(),
+            wheel_slip_m: slip,
+            final_position_m: pos,
+            missed_deadlines: missed,
+            missed_commands: missed_cmd,
+            restarts: restarts.values().sum(),
+            restarts_by_process: restarts,
+            motor_energy_j: energy,
+            mcap: if cfg.enabled("recorder") {
+                cfg.recorder.path.clone()
+            } else {
+                String::new()
+            },
+            wall_time_s,
+            realtime_factor: if wall_time_s > 0.0 {
+                time / wall_time_s
+            } else {
+                0.0
+            },
+            finished,
+            end_reason: end_reason.into(),
+        }
+    }
+
+    /// The human-readable table.
+    pub fn render(&self) -> String {
+        let mut s = String::new();
+        let p = self.final_position_m;
+        s.push_str(&format!(
+            "run {} ({} mode, {} control, terrain {}, seed {}): {}\n",
+            self.prefix, self.stack_mode, self.controller_mode, self.terrain, self.seed, self.end_reason
+        ));
+        s.push_str(&format!(
+            "  distance        {:8.3} m in {:.2} s simulated ({} ticks), {:.2} s wall, {:.1}x real time\n",
+            self.distance_m, self.duration_s, self.ticks, self.wall_time_s, self.realtime_factor
+        ));
+        s.push_str(&format!(
+            "  final position  [{:.3}, {:.3}, {:.3}] m\n",
+            p[0], p[1], p[2]
+        ));
+        s.push_str(&format!(
+            "  total slip S    {:8.4} m   (eq. 9)\n",
+            self.total_slip_m
+        ));
+        for (i, name) in WHEEL_NAMES.iter().enumerate() {
+            s.push_str(&format!("    {name:<12}  {:8.4} m\n", self.wheel_slip_m[i]));
+        }
+        s.push_str(&format!(
+            "  motor energy    {:8.3} J\n  missed deadlines {} (commands missing at the simulator: {}), restarts {}\n",
+            self.motor_energy_j, self.missed_deadlines, self.missed_commands, self.restarts
+        ));
+        if !self.mcap.is_empty() {
+            s.push_str(&format!("  trace           {}\n", self.mcap));
+        }
+        s
+    }
+}

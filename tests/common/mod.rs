@@ -1,0 +1,166 @@
+//! Whole-stack test harness: runs `rover launch` with a per-test service prefix and a per-test
+//! directory, and always cleans up (kills what is left by PID, removes the prefix's shared memory).
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The `rover` binary under test.
+pub fn rover() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rover"))
+}
+
+/// A run of the launcher owned by one test.
+pub struct Run {
+    /// Unique service prefix.
+    pub prefix: String,
+    /// Directory of the run: summary, MCAP, logs, PIDs.
+    pub dir: PathBuf,
+    child: Option<Child>,
+}
+
+impl Run {
+    /// A fresh run named after the test.
+    pub fn new(name: &str) -> Self {
+        let prefix = format!("t{}_{name}", std::process::id());
+        let dir = std::env::temp_dir().join(format!("rover-test-{prefix}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Self {
+            prefix,
+            dir,
+            child: None,
+        }
+    }
+
+    /// Path of the run's MCAP file.
+    pub fn mcap(&self) -> PathBuf {
+        self.dir.join("trace.mcap")
+    }
+
+    /// Path of the summary JSON.
+    pub fn summary_path(&self) -> PathBuf {
+        self.dir.join("summary.json")
+    }
+
+    /// The `rover launch` command of this run with extra `--set` overrides.
+    pub fn command(&self, sets: &[&str]) -> Command {
+        let mut c = rover();
+        c.current_dir(env!("CARGO_MANIFEST_DIR"))
+            .arg("launch")
+            .arg("launch.toml")
+            .arg("--quiet")
+            .arg("--run-dir")
+            .arg(self.dir.join("logs"))
+            .arg("--summary-json")
+            .arg(self.summary_path())
+            .arg("--set")
+            .arg(format!("stack.prefix={}", self.prefix))
+            .arg("--set")
+            .arg(format!("recorder.path=\"{}\"", self.mcap().display()));
+        for s in sets {
+            c.arg("--set").arg(s);
+        }
+        c.stdout(Stdio::piped()).stderr(Stdio::piped());
+        c
+    }
+
+    /// Starts the launcher in the background.
+    pub fn spawn(&mut self, sets: &[&str]) {
+        self.child = Some(self.command(sets).spawn().expect("spawn rover launch"));
+    }
+
+    /// Waits for the background launcher (bounded) and returns (success, stdout, stderr).
+    pub fn wait(&mut self, limit: Duration) -> (bool, String, String) {
+        let mut child = self.child.take().expect("no run in progress");
+        let start = Instant::now();
+        loop {
+            if let Some(_status) = child.try_wait().unwrap() {
+                let out = child.wait_with_output().unwrap();
+                return (
+                    out.status.success(),
+                    String::from_utf8_lossy(&out.stdout).into(),
+                    String::from_utf8_lossy(&out.stderr).into(),
+                );
+            }
+            if start.elapsed() > limit {
+                let _ = child.kill();
+                let out = child.wait_with_output().unwrap();
+                panic!(
+                    "rover launch did not end within {limit:?}\nstderr:\n{}",
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Runs the launcher to completion.
+    pub fn run(&mut self, sets: &[&str], limit: Duration) -> (bool, String, String) {
+        self.spawn(sets);
+        self.wait(limit)
+    }
+
+    /// The summary JSON written by the launcher.
+    pub fn summary(&self) -> serde_json::Value {
+        let text = std::fs::read_to_string(self.summary_path()).expect("summary.json");
+        serde_json::from_str(&text).unwrap()
+    }
+
+    /// PIDs of the launcher's children, as it last wrote them.
+    pub fn pids(&self) -> Option<serde_json::Value> {
+        let text = std::fs::read_to_string(self.dir.join("logs").join("pids.json")).ok()?;
+        serde_json::from_str(&text).ok()
+    }
+
+    /// Processes still alive whose command line mentions this run's directory.
+    pub fn leftover_processes(&self) -> Vec<u32> {
+        let needle = self.dir.to_string_lossy().to_string();
+        let mut found = Vec::new();
+        for e in std::fs::read_dir("/proc").unwrap().flatten() {
+            let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+                continue;
+            };
+            if let Ok(cmd) = std::fs::read(e.path().join("cmdline"))
+                && String::from_utf8_lossy(&cmd).contains(&needle)
+            {
+                found.push(pid);
+            }
+        }
+        found
+    }
+}
+
+impl Drop for Run {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        for pid in self.leftover_processes() {
+            // SAFETY: killing a process this test started (its command line names our directory).
+            unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+        }
+        std::thread::sleep(Duration::from_millis(50));
+        rover_runtime::cleanup_run(&self.prefix);
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+    }
+}
+
+/// Reads a JSON number array.
+pub fn f64s(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
+}
+
+/// Whether a path exists (for messages).
+pub fn exists(p: &Path) -> bool {
+    p.exists()
+}

@@ -1,0 +1,177 @@
+//! The whole stack as separate processes: lockstep runs, determinism, a static hold, a killed
+//! controller, and real-time mode. Each test has its own service prefix and directory.
+
+mod common;
+
+use common::{Run, f64s};
+use shm_types::ALL_TOPICS;
+use std::time::{Duration, Instant};
+
+const LIMIT: Duration = Duration::from_secs(240);
+
+fn assert_clean(run: &Run) {
+    assert!(
+        run.leftover_processes().is_empty(),
+        "processes left: {:?}",
+        run.leftover_processes()
+    );
+    let files = rover_runtime::run_files(&run.prefix);
+    assert!(files.is_empty(), "shared-memory resources left: {files:?}");
+}
+
+#[test]
+fn flat_run_drives_one_metre_and_records_every_tick() {
+    let mut run = Run::new("flat");
+    let (ok, out, err) = run.run(&[], LIMIT);
+    assert!(ok, "launch failed\nstdout:\n{out}\nstderr:\n{err}");
+    assert!(out.contains("total slip"), "no summary printed:\n{out}");
+    let s = run.summary();
+    let distance = s["distance_m"].as_f64().unwrap();
+    assert!((distance - 1.0).abs() < 0.05, "distance {distance}");
+    let slip = f64s(&s["wheel_slip_m"]);
+    assert_eq!(slip.len(), 6);
+    assert!(slip.iter().all(|x| x.is_finite() && *x >= 0.0), "{slip:?}");
+    assert_eq!(s["controller_mode"], "torque");
+    assert_eq!(s["restarts"], 0);
+    for key in [
+        "duration_s",
+        "ticks",
+        "total_slip_m",
+        "final_position_m",
+        "missed_deadlines",
+        "mcap",
+    ] {
+        assert!(!s[key].is_null(), "summary lacks {key}");
+    }
+
+    let ticks = s["ticks"].as_u64().unwrap();
+    let trace = recorder::read_trace(&run.mcap()).expect("readable MCAP");
+    for topic in ALL_TOPICS {
+        let r = trace.check_ticks(topic.name);
+        assert_eq!(r.count as u64, ticks, "{}: {r:?}", topic.name);
+        assert_eq!((r.first, r.last), (Some(0), Some(ticks - 1)), "{}", topic.name);
+        assert_eq!((r.gaps, r.duplicates), (0, 0), "{}: {r:?}", topic.name);
+    }
+    assert_clean(&run);
+}
+
+#[test]
+fn lockstep_runs_are_deterministic() {
+    let sets = ["stack.distance_m=0.3", "stack.seed=11"];
+    let mut a = Run::new("det_a");
+    let mut b = Run::new("det_b");
+    assert!(a.run(&sets, LIMIT).0);
+    assert!(b.run(&sets, LIMIT).0);
+    let ta = recorder::read_trace(&a.mcap()).unwrap();
+    let tb = recorder::read_trace(&b.mcap()).unwrap();
+    for topic in ALL_TOPICS {
+        let pa = recorder::payloads_without_stamps(&ta, topic.name);
+        let pb = recorder::payloads_without_stamps(&tb, topic.name);
+        assert!(!pa.is_empty(), "{} empty", topic.name);
+        assert_eq!(pa.len(), pb.len(), "{}", topic.name);
+        for (i, (x, y)) in pa.iter().zip(&pb).enumerate() {
+            assert_eq!(x, y, "{} differs at message {i}", topic.name);
+        }
+    }
+    assert_clean(&a);
+    assert_clean(&b);
+}
+
+#[test]
+fn rover_holds_still_on_a_ten_degree_slope() {
+    let mut run = Run::new("hold");
+    let (ok, _, err) = run.run(
+        &[
+            "terrain.kind=slope",
+            "terrain.slope_deg=10",
+            "terrain.friction=0.7",
+            "controller.speed_mps=0.0",
+            "stack.distance_m=0",
+            "stack.duration_s=5",
+        ],
+        LIMIT,
+    );
+    assert!(ok, "{err}");
+    let trace = recorder::read_trace(&run.mcap()).unwrap();
+    let truth = trace.messages("sim/truth");
+    let start = f64s(&truth.first().unwrap()["position_m"]);
+    let end = f64s(&truth.last().unwrap()["position_m"]);
+    let moved = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2) + (end[2] - start[2]).powi(2)).sqrt();
+    let time = truth.last().unwrap()["time_s"].as_f64().unwrap();
+    assert!(time >= 4.99, "ran only {time} s");
+    assert!(moved < 0.002, "moved {moved} m on the slope");
+    assert_clean(&run);
+}
+
+#[test]
+fn killed_controller_is_replaced_while_the_driver_holds_the_safe_state() {
+    let mut run = Run::new("kill");
+    run.spawn(&["stack.distance_m=2.0"]);
+    let start = Instant::now();
+    let pid = loop {
+        if let Some(p) = run.pids().and_then(|p| p["controller"].as_u64()) {
+            break p;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "no pids.json");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    // Let the run get going, then kill the controller mid-run.
+    std::thread::sleep(Duration::from_millis(1200));
+    // SAFETY: the controller of this test's own run.
+    unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+    let (ok, out, err) = run.wait(LIMIT);
+    assert!(ok, "run did not finish after the kill\n{out}\n{err}");
+    let s = run.summary();
+    assert_eq!(s["restarts_by_process"]["controller"], 1, "{s}");
+
+    let trace = recorder::read_trace(&run.mcap()).expect("MCAP stays readable");
+    let cmd_ticks = trace.ticks("rover/wheel_cmd");
+    let gap = cmd_ticks
+        .windows(2)
+        .find(|w| w[1] > w[0] + 1)
+        .map(|w| (w[0], w[1]))
+        .expect("the kill left a gap in the controller's commands");
+    let last_cmd = gap.0;
+    let motors = trace.messages("rover/hw/motors");
+    let safe_tick = motors
+        .iter()
+        .filter(|m| m["header"]["tick"].as_u64().unwrap() > last_cmd)
+        .find(|m| {
+            let st = m["state"].as_str().unwrap_or("");
+            st.starts_with("Safe")
+        })
+        .map(|m| m["header"]["tick"].as_u64().unwrap())
+        .expect("the driver never went to its safe state");
+    assert!(
+        safe_tick <= last_cmd + 2,
+        "safe state at tick {safe_tick}, last command at {last_cmd}"
+    );
+    let ticks = s["ticks"].as_u64().unwrap();
+    assert!(gap.1 < ticks - 1, "the run continued after the restart");
+    assert_clean(&run);
+}
+
+#[test]
+fn realtime_run_keeps_the_control_rate() {
+    let mut run = Run::new("realtime");
+    let (ok, out, err) = run.run(&["stack.mode=realtime"], LIMIT);
+    assert!(ok, "{out}\n{err}");
+    let s = run.summary();
+    let wall = s["wall_time_s"].as_f64().unwrap();
+    let sim = s["duration_s"].as_f64().unwrap();
+    assert!((sim - 10.0).abs() < 1.5, "1 m at 0.1 m/s took {sim} s simulated");
+    assert!(wall > 0.9 * sim && wall < sim + 10.0, "wall {wall} s for {sim} s simulated");
+    assert!(s["missed_deadlines"].as_u64().is_some());
+
+    let trace = recorder::read_trace(&run.mcap()).unwrap();
+    let stamps: Vec<f64> = trace
+        .messages("rover/sensors")
+        .iter()
+        .map(|m| m["header"]["stamp_ns"].as_f64().unwrap())
+        .collect();
+    let mut dt: Vec<f64> = stamps.windows(2).map(|w| (w[1] - w[0]) * 1e-9).collect();
+    dt.sort_by(f64::total_cmp);
+    let median = dt[dt.len() / 2];
+    assert!((median - 0.01).abs() < 0.0005, "median sensor period {median} s");
+    assert_clean(&run);
+}
