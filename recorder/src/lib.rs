@@ -1,1 +1,56 @@
-//! recorder
+//! MCAP recording of the stack's samples, and reading recordings back.
+//!
+//! ```no_run
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! use recorder::{McapRecorder, read_trace};
+//! use rover_config::Compression;
+//!
+//! let path = std::path::Path::new("runs/demo.mcap");
+//! let mut rec = McapRecorder::create(path, Compression::Zstd, 256)?;
+//! let state = rec.add_topic::<shm_types::State>(shm_types::STATE.name)?;
+//! let sample = recorder::samples::state(0);
+//! rec.write(state, /* received */ 1_000, sample.header.stamp_ns, 0, &sample)?;
+//! rec.finish()?;
+//!
+//! let trace = read_trace(path)?;
+//! assert_eq!(trace.ticks(shm_types::STATE.name), [0]);
+//! # Ok(()) }
+//! ```
+//!
+//! The format, for other tools: one channel per topic, message encoding `json`, schema encoding
+//! `jsonschema` (draft-07, generated from the Rust type, named by its iceoryx2 type name such as
+//! `rover.State.v1`); `log_time` is when the recorder received a sample, `publish_time` the
+//! sample's `header.stamp_ns` (both monotonic nanoseconds). The JSON is serde's, with two
+//! adjustments that keep the schemas acceptable to Foxglove (see [`schema`]): non-finite numbers
+//! are `null`, and the inner arrays of nested arrays are rows `{"values": [...]}`, which
+//! [`read_trace`] turns back into arrays. Small chunks are closed often, so a killed recorder
+//! loses only its last chunk; `mcap recover` or [`read_trace`] read such a file. This crate does
+//! no IPC: the recorder process subscribes and calls [`McapRecorder::write`], and calls
+//! [`McapRecorder::flush`] when its inputs fall quiet (an open chunk is only closed by the next
+//! write, by size or by log time).
+//!
+//! - [`writer`] — [`McapRecorder`];
+//! - [`reader`] — [`read_trace`], [`Trace`], [`scan_trace`] for large files;
+//! - [`ticks`] — [`TickReport`], one message per tick and none missing;
+//! - [`compare`] — [`payloads_without_stamps`] for determinism checks;
+//! - [`schema`] — [`json_schema_for`];
+//! - [`samples`] and [`throughput`] — synthetic samples and write measurements.
+
+pub mod compare;
+mod error;
+pub mod reader;
+pub mod samples;
+pub mod schema;
+pub mod throughput;
+pub mod ticks;
+pub mod writer;
+
+pub use compare::{Difference, WALL_CLOCK_FIELDS, first_difference, payloads_without_stamps};
+pub use error::{ReadError, RecorderError};
+pub use reader::{
+    ChannelInfo, MetadataRecord, RawMessage, ScanOutcome, TopicTrace, Trace, TraceMessage,
+    read_trace, read_trace_bytes, scan_trace,
+};
+pub use schema::{MESSAGE_ENCODING, SCHEMA_ENCODING, json_schema_for};
+pub use ticks::TickReport;
+pub use writer::{ChannelId, DEFAULT_FLUSH_INTERVAL, McapRecorder, RUN_METADATA, Recorded};

@@ -1,0 +1,406 @@
+//! The MCAP writer: one channel per topic, JSON messages, small chunks.
+//!
+//! ```no_run
+//! # fn main() -> Result<(), recorder::RecorderError> {
+//! use rover_config::Compression;
+//! use recorder::McapRecorder;
+//!
+//! let mut rec = McapRecorder::create("runs/demo.mcap".as_ref(), Compression::Zstd, 256)?;
+//! let state = rec.add_topic::<shm_types::State>(shm_types::STATE.name)?;
+//! # let sample = recorder::samples::state(0);
+//! rec.write(state, 1_000, sample.header.stamp_ns, 0, &sample)?;
+//! rec.finish()?;
+//! # Ok(()) }
+//! ```
+//!
+//! # Crash safety
+//! Messages go into a chunk that is closed when it holds `chunk_kib` KiB of uncompressed
+//! records, when [`McapRecorder::flush`] is called, or when the log time has advanced by the
+//! flush interval (1 s by default) since the last close. A closed chunk is in the operating
+//! system's hands (written, not fsynced): a killed recorder loses only its open chunk, and
+//! [`crate::read_trace`] returns every closed one. [`McapRecorder::finish`] writes the summary
+//! (indexes, statistics) and fsyncs. Dropping a recorder without `finish` also writes the summary,
+//! ignoring errors.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::fs::File;
+use std::io::BufWriter;
+use std::marker::PhantomData;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use iceoryx2::prelude::ZeroCopySend;
+use mcap::records::{MessageHeader, Metadata};
+use schemars::JsonSchema;
+use serde::Serialize;
+
+use crate::error::RecorderError;
+use crate::schema::{MESSAGE_ENCODING, Rows, SCHEMA_ENCODING, json_schema_for, wrap_rows};
+
+/// Default flush interval in log time.
+pub const DEFAULT_FLUSH_INTERVAL: Duration = Duration::from_secs(1);
+
+/// Name of the metadata record that describes the run (see [`McapRecorder::write_metadata`]).
+pub const RUN_METADATA: &str = "rover.run";
+
+/// A channel of a [`McapRecorder`], typed by its payload so a sample cannot be written to
+/// another topic's channel.
+pub struct ChannelId<T> {
+    id: u16,
+    _payload: PhantomData<fn(&T)>,
+}
+
+impl<T> ChannelId<T> {
+    /// The MCAP channel id.
+    pub fn id(self) -> u16 {
+        self.id
+    }
+}
+
+impl<T> Clone for ChannelId<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for ChannelId<T> {}
+impl<T> PartialEq for ChannelId<T> {
+    fn eq(&self, other: &Self) -> bool {
+        self.id == other.id
+    }
+}
+impl<T> Eq for ChannelId<T> {}
+impl<T> fmt::Debug for ChannelId<T> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "ChannelId({})", self.id)
+    }
+}
+
+/// What [`McapRecorder::finish`] wrote.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Recorded {
+    /// The file.
+    pub path: PathBuf,
+    /// Messages per topic (every added topic, including those that got none).
+    pub messages: BTreeMap<String, u64>,
+    /// Messages per topic that held a non-finite number, recorded as `null` (topics with none
+    /// are left out). Producers should flag bad values instead: any entry here deserves a look.
+    pub non_finite: BTreeMap<String, u64>,
+    /// File size (bytes).
+    pub bytes: u64,
+}
+
+/// Writes samples to one MCAP file. See the [module docs](self).
+pub struct McapRecorder {
+    path: PathBuf,
+    writer: mcap::Writer<BufWriter<File>>,
+    /// The channels by id.
+    channels: BTreeMap<u16, Channel>,
+    /// Reused JSON buffers: serde's output, and the recorded JSON when they differ.
+    json: Vec<u8>,
+    rows_json: Vec<u8>,
+    /// JSON bytes written so far.
+    payload_bytes: u64,
+    flush_interval_ns: Option<u64>,
+    /// Log time of the last flush, or of the first message after it.
+    last_flush_ns: Option<u64>,
+}
+
+/// What the recorder keeps per channel.
+#[derive(Debug)]
+struct Channel {
+    topic: String,
+    messages: u64,
+    non_finite: u64,
+    /// The payload has arrays of arrays, recorded as rows (see [`crate::schema`]).
+    rows: bool,
+}
+
+impl fmt::Debug for McapRecorder {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("McapRecorder")
+            .field("path", &self.path)
+            .field("channels", &self.channels)
+            .field("flush_interval_ns", &self.flush_interval_ns)
+            .finish_non_exhaustive()
+    }
+}
+
+impl McapRecorder {
+    /// Creates (or truncates) the file at `path`, creating its directory, with chunks of
+    /// `chunk_kib` KiB of uncompressed records compressed by `compression`.
+    pub fn create(
+        path: &Path,
+        compression: rover_config::Compression,
+        chunk_kib: u64,
+    ) -> Result<Self, RecorderError> {
+        if chunk_kib == 0 {
+            return Err(RecorderError::ChunkSize { path: path.into() });
+        }
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|source| RecorderError::CreateDir {
+                path: dir.into(),
+                source,
+            })?;
+        }
+        let file = File::create(path).map_err(|source| RecorderError::CreateFile {
+            path: path.into(),
+            source,
+        })?;
+        let compression = match compression {
+            rover_config::Compression::Zstd => Some(mcap::Compression::Zstd),
+            rover_config::Compression::Lz4 => Some(mcap::Compression::Lz4),
+            rover_config::Compression::None => None,
+        };
+        let writer = mcap::WriteOptions::new()
+            .compression(compression)
+            // zstd level 1: a third less CPU than the default level 3 on our JSON, and no
+            // larger (measured on synthetic ground truth). For lz4, levels below 3 are all its
+            // default fast mode.
+            .compression_level(1)
+            .chunk_size(Some(chunk_kib.saturating_mul(1024)))
+            // zstd would otherwise start one compression thread per CPU, competing with the
+            // control processes; a chunk of a few hundred KiB compresses in well under 1 ms.
+            .compression_threads(0)
+            .create(BufWriter::new(file))
+            .map_err(|source| RecorderError::Mcap {
+                path: path.into(),
+                operation: "header".into(),
+                source,
+            })?;
+        Ok(Self {
+            path: path.into(),
+            writer,
+            channels: BTreeMap::new(),
+            json: Vec::with_capacity(8192),
+            rows_json: Vec::with_capacity(8192),
+            payload_bytes: 0,
+            flush_interval_ns: Some(DEFAULT_FLUSH_INTERVAL.as_nanos() as u64),
+            last_flush_ns: None,
+        })
+    }
+
+    /// The file being written.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Closes the open chunk whenever the log time has advanced by `interval` since the last
+    /// close (`None`: only by size and by [`flush`](Self::flush)).
+    pub fn set_flush_interval(&mut self, interval: Option<Duration>) {
+        self.flush_interval_ns = interval.map(|d| d.as_nanos().min(u64::MAX as u128) as u64);
+    }
+
+    /// Adds a channel for `topic` carrying `T`, whose schema name is `T`'s iceoryx2 type name
+    /// (`rover.State.v1`, ...).
+    pub fn add_topic<T: Serialize + JsonSchema + ZeroCopySend>(
+        &mut self,
+        topic: &str,
+    ) -> Result<ChannelId<T>, RecorderError> {
+        // SAFETY: `type_name` is unsafe only because implementors promise a layout; calling it
+        // reads a `&'static str` and has no precondition.
+        let name = unsafe { <T as ZeroCopySend>::type_name() };
+        self.add_topic_named::<T>(topic, name)
+    }
+
+    /// Adds a channel for `topic` carrying `T`, with an explicit schema name.
+    pub fn add_topic_named<T: Serialize + JsonSchema>(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+    ) -> Result<ChannelId<T>, RecorderError> {
+        if self.channels.values().any(|c| c.topic == topic) {
+            return Err(RecorderError::DuplicateTopic {
+                path: self.path.clone(),
+                topic: topic.into(),
+            });
+        }
+        let schema = json_schema_for::<T>();
+        let rows = Rows::of_schema(&schema) != Rows::None;
+        let schema = schema.to_string();
+        let schema_id = self
+            .writer
+            .add_schema(schema_name, SCHEMA_ENCODING, schema.as_bytes())
+            .map_err(|source| self.mcap_error(format!("schema of `{topic}`"), source))?;
+        let id = self
+            .writer
+            .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
+            .map_err(|source| self.mcap_error(format!("channel `{topic}`"), source))?;
+        self.channels.insert(
+            id,
+            Channel {
+                topic: topic.to_owned(),
+                messages: 0,
+                non_finite: 0,
+                rows,
+            },
+        );
+        Ok(ChannelId {
+            id,
+            _payload: PhantomData,
+        })
+    }
+
+    /// Writes one sample as JSON. `log_time_ns` is when the recorder received it,
+    /// `publish_time_ns` the sample's own stamp; `sequence` is the MCAP sequence number.
+    pub fn write<T: Serialize>(
+        &mut self,
+        channel: ChannelId<T>,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        sequence: u32,
+        sample: &T,
+    ) -> Result<(), RecorderError> {
+        self.json.clear();
+        if let Err(source) = serde_json::to_writer(&mut self.json, sample) {
+            return Err(RecorderError::Serialize {
+                path: self.path.clone(),
+                topic: self.topic(channel.id).to_owned(),
+                source,
+            });
+        }
+        let rows = self.channels.get(&channel.id).is_some_and(|c| c.rows);
+        let json = if rows {
+            self.rows_json.clear();
+            wrap_rows(&self.json, &mut self.rows_json);
+            &self.rows_json
+        } else {
+            &self.json
+        };
+        let header = MessageHeader {
+            channel_id: channel.id,
+            sequence,
+            log_time: log_time_ns,
+            publish_time: publish_time_ns,
+        };
+        if let Err(source) = self.writer.write_to_known_channel(&header, json) {
+            let operation = format!("message on `{}`", self.topic(channel.id));
+            return Err(self.mcap_error(operation, source));
+        }
+        let non_finite = has_null(json);
+        if let Some(c) = self.channels.get_mut(&channel.id) {
+            c.messages += 1;
+            c.non_finite += u64::from(non_finite);
+        }
+        self.payload_bytes += json.len() as u64;
+        match (self.flush_interval_ns, self.last_flush_ns) {
+            (_, None) => self.last_flush_ns = Some(log_time_ns),
+            (Some(interval), Some(last)) if log_time_ns.saturating_sub(last) >= interval => {
+                self.flush()?;
+                self.last_flush_ns = Some(log_time_ns);
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// Writes a metadata record (`name` and string pairs), e.g. [`RUN_METADATA`] with the
+    /// controller mode (`controller_mode`), the seed (`seed`), the launch file's path
+    /// (`launch_path`) and text (`launch_toml`). Closes the open chunk first and flushes after,
+    /// so the record survives a crash. Viewers show it in their metadata panel.
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        metadata: BTreeMap<String, String>,
+    ) -> Result<(), RecorderError> {
+        let record = Metadata {
+            name: name.to_owned(),
+            metadata,
+        };
+        self.writer
+            .write_metadata(&record)
+            .map_err(|source| self.mcap_error(format!("metadata `{name}`"), source))?;
+        self.flush()
+    }
+
+    /// Closes the open chunk and hands everything written so far to the operating system: the
+    /// crash-safe point.
+    pub fn flush(&mut self) -> Result<(), RecorderError> {
+        self.writer
+            .flush()
+            .map_err(|source| self.mcap_error("flush".into(), source))?;
+        self.last_flush_ns = None;
+        Ok(())
+    }
+
+    /// Messages written so far, over all topics.
+    pub fn messages(&self) -> u64 {
+        self.channels.values().map(|c| c.messages).sum()
+    }
+
+    /// JSON payload bytes written so far (before compression).
+    pub fn payload_bytes(&self) -> u64 {
+        self.payload_bytes
+    }
+
+    /// Writes the summary section and the footer, and syncs the file to disk.
+    pub fn finish(mut self) -> Result<Recorded, RecorderError> {
+        self.writer
+            .finish()
+            .map_err(|source| self.mcap_error("summary".into(), source))?;
+        let Self {
+            path,
+            writer,
+            channels,
+            ..
+        } = self;
+        let file = writer
+            .into_inner()
+            .into_inner()
+            .map_err(|e| RecorderError::Sync {
+                path: path.clone(),
+                source: e.into_error(),
+            })?;
+        let sync = |source| RecorderError::Sync {
+            path: path.clone(),
+            source,
+        };
+        file.sync_all().map_err(sync)?;
+        let bytes = file.metadata().map_err(sync)?.len();
+        Ok(Recorded {
+            messages: channels
+                .values()
+                .map(|c| (c.topic.clone(), c.messages))
+                .collect(),
+            non_finite: channels
+                .into_values()
+                .filter(|c| c.non_finite > 0)
+                .map(|c| (c.topic, c.non_finite))
+                .collect(),
+            bytes,
+            path,
+        })
+    }
+
+    fn topic(&self, id: u16) -> &str {
+        self.channels.get(&id).map_or("?", |c| c.topic.as_str())
+    }
+
+    fn mcap_error(&self, operation: String, source: mcap::McapError) -> RecorderError {
+        RecorderError::Mcap {
+            path: self.path.clone(),
+            operation,
+            source,
+        }
+    }
+}
+
+/// Whether serde_json's output holds a `null` value. The payloads have no optional fields, so a
+/// null is a non-finite number. Keys never contain `:`, `[` or `,`, so the preceding byte tells a
+/// value from a key that happens to contain "null".
+fn has_null(json: &[u8]) -> bool {
+    // The str searcher is several times faster than a scan of byte windows.
+    std::str::from_utf8(json)
+        .is_ok_and(|s| s.contains(":null") || s.contains("[null") || s.contains(",null"))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn nulls_are_told_from_keys() {
+        assert!(super::has_null(br#"{"a":null}"#));
+        assert!(super::has_null(br#"{"a":[1,null]}"#));
+        assert!(super::has_null(br#"{"a":[null]}"#));
+        assert!(!super::has_null(br#"{"nullable":1,"x_null":2}"#));
+    }
+}
