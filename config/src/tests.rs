@@ -105,3 +105,13 @@ fn fork_spring_moment_grows_as_the_wheel_rises() {
     let d = r.fork_spring_moment(0.01) - r.fork_spring_moment(0.0);
     assert!((d - 0.01 * k).abs() < 1e-12);
 }
+
+#[test]
+fn the_documented_launch_file_states_the_defaults() {
+    let text = include_str!("../../launch.toml");
+    let mut cfg = from_str(text, "launch.toml", &[]).unwrap();
+    let defaults = LaunchConfig::default();
+    assert_eq!(cfg.process_table().len(), defaults.process_table().len());
+    cfg.processes.clear();
+    assert_eq!(cfg, defaults, "launch.toml and the built-in defaults disagree");
+}

@@ -36,7 +36,7 @@ pub struct Header {
 }
 
 /// Raw device readings from the rover hardware (or the simulator playing it): `rover/hw/sensors`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
 #[type_name("rover.HwSensors.v1")]
 pub struct HwSensors {
@@ -60,7 +60,7 @@ pub struct HwSensors {
 }
 
 /// Sensor readings in SI units, validated: `rover/sensors`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
 #[type_name("rover.Sensors.v1")]
 pub struct Sensors {
@@ -111,11 +111,12 @@ pub mod sensor_valid {
 }
 
 /// Where a contact angle came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
 #[type_name("rover.ContactSource.v1")]
 pub enum ContactSource {
     /// Weighted circular mean of this tick's tactile readings.
+    #[default]
     Tactile = 0,
     /// The wheel touched nothing this tick: the previous angle is held.
     Held = 1,
@@ -124,7 +125,7 @@ pub enum ContactSource {
 }
 
 /// The rover state vector s of the paper plus the speed estimate: `rover/state`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
 #[type_name("rover.State.v1")]
 pub struct State {
@@ -152,11 +153,12 @@ pub struct State {
 }
 
 /// Which method produced the torques.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
 #[type_name("rover.Solver.v1")]
 pub enum Solver {
     /// Equal torques on every wheel.
+    #[default]
     Equal = 0,
     /// The paper's heuristic chain.
     Paper = 1,
@@ -167,11 +169,12 @@ pub enum Solver {
 }
 
 /// Outcome of an optimisation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
 #[type_name("rover.SolveStatus.v1")]
 pub enum SolveStatus {
     /// Equal torques, satisfying the constraints (no optimisation performed).
+    #[default]
     EqualTorques = 0,
     /// Optimal within tolerance.
     Optimal = 1,
@@ -186,7 +189,7 @@ pub enum SolveStatus {
 }
 
 /// Optimal wheel torques and the forces they imply: `rover/torques`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
 #[type_name("rover.Torques.v1")]
 pub struct Torques {
@@ -217,11 +220,12 @@ pub struct Torques {
 }
 
 /// Controller that produced a wheel command.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
 #[type_name("rover.ControlMode.v1")]
 pub enum ControlMode {
     /// Optimal torques plus normal-force-distributed velocity correction (the paper).
+    #[default]
     Torque = 0,
     /// Per-wheel speed PID.
     Speed = 1,
@@ -230,11 +234,12 @@ pub enum ControlMode {
 }
 
 /// Health of a wheel command.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
 #[type_name("rover.CommandStatus.v1")]
 pub enum CommandStatus {
     /// All inputs fresh.
+    #[default]
     Normal = 0,
     /// The optimiser's output was stale or unusable: equal distribution was used.
     Degraded = 1,
@@ -243,7 +248,7 @@ pub enum CommandStatus {
 }
 
 /// Wheel torque command of the controller: `rover/wheel_cmd`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
 #[type_name("rover.WheelCmd.v1")]
 pub struct WheelCmd {
@@ -272,11 +277,12 @@ pub struct WheelCmd {
 }
 
 /// State of the motor driver's safety latch.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
 #[type_name("rover.DriverState.v1")]
 pub enum DriverState {
     /// Waiting for the first command.
+    #[default]
     Idle = 0,
     /// Following commands.
     Armed = 1,
@@ -287,7 +293,7 @@ pub enum DriverState {
 }
 
 /// Torques sent to the motor amplifiers: `rover/hw/motors`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
 #[type_name("rover.HwMotors.v1")]
 pub struct HwMotors {
@@ -306,7 +312,7 @@ pub struct HwMotors {
 }
 
 /// Ground truth from the simulator: `sim/truth`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
 #[type_name("rover.SimTruth.v1")]
 pub struct SimTruth {
@@ -361,3 +367,20 @@ pub struct SimTruth {
     /// Ticks at which no motor command arrived in time (cumulative).
     pub missed_commands: u64,
 }
+
+/// Payloads that start with a [`Header`].
+pub trait HasHeader {
+    /// The sample's header.
+    fn header(&self) -> &Header;
+}
+
+macro_rules! has_header {
+    ($($t:ty),*) => {$(
+        impl HasHeader for $t {
+            fn header(&self) -> &Header {
+                &self.header
+            }
+        }
+    )*};
+}
+has_header!(HwSensors, Sensors, State, Torques, WheelCmd, HwMotors, SimTruth);
