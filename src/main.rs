@@ -1,1 +1,56 @@
-fn main() {}
+//! `rover`: the one binary of the stack. `rover launch` runs a whole scenario (simulator, control
+//! processes, recorder) from `launch.toml`; `rover run <process>` is one of those processes;
+//! the other subcommands are offline tools.
+
+mod cmd;
+mod launcher;
+mod proc;
+
+use clap::{Parser, Subcommand};
+
+/// Rough-terrain wheel torque control (Lamon & Siegwart) as a multi-process shared-memory stack.
+///
+/// Start with `rover launch` (runs ./launch.toml: simulator + control stack + recorder, prints a
+/// summary), or `rover launch --set controller.mode=speed` to try the speed-control baseline.
+#[derive(Parser, Debug)]
+#[command(name = "rover", version, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a scenario: spawn every enabled process, supervise, stop, print the summary.
+    Launch(launcher::LaunchCmd),
+    /// Run one process of the stack (the launcher does this for you).
+    Run(proc::RunCmd),
+    /// Run the same scenario once per controller mode and compare slip side by side.
+    Compare(cmd::compare::CompareArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let verbose_default = matches!(cli.command, Command::Run(_));
+    let filter = tracing_subscriber::EnvFilter::try_from_env("ROVER_LOG").unwrap_or_else(|_| {
+        tracing_subscriber::EnvFilter::new(if verbose_default { "warn" } else { "info" })
+    });
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .init();
+    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+    let result = match cli.command {
+        Command::Launch(c) => launcher::run(&c),
+        Command::Run(c) => proc::run(&c),
+        Command::Compare(c) => cmd::compare::run(&c),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -19,7 +19,10 @@ fn launch_with(text: &str, name: &str) -> (bool, String) {
 
 #[test]
 fn syntax_error_names_file_and_line() {
-    let (ok, err) = launch_with("[stack]\ncontrol_hz = 100\nprefix = \"unterminated\n", "syntax");
+    let (ok, err) = launch_with(
+        "[stack]\ncontrol_hz = 100\nprefix = \"unterminated\n",
+        "syntax",
+    );
     assert!(!ok);
     assert!(err.contains("bad.toml") && err.contains("line 3"), "{err}");
 }
@@ -28,14 +31,20 @@ fn syntax_error_names_file_and_line() {
 fn unknown_key_is_named() {
     let (ok, err) = launch_with("[controller]\nspeed = 0.1\n", "unknown");
     assert!(!ok);
-    assert!(err.contains("bad.toml") && err.contains("speed") && err.contains("line 2"), "{err}");
+    assert!(
+        err.contains("bad.toml") && err.contains("speed") && err.contains("line 2"),
+        "{err}"
+    );
 }
 
 #[test]
 fn negative_rate_is_named() {
     let (ok, err) = launch_with("[stack]\ncontrol_hz = -100.0\n", "negative");
     assert!(!ok);
-    assert!(err.contains("bad.toml") && err.contains("stack.control_hz"), "{err}");
+    assert!(
+        err.contains("bad.toml") && err.contains("stack.control_hz"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -57,7 +66,10 @@ fn missing_terrain_file_is_named() {
         "terrainfile",
     );
     assert!(!ok);
-    assert!(err.contains("terrain.file") && err.contains("/nonexistent/profile.csv"), "{err}");
+    assert!(
+        err.contains("terrain.file") && err.contains("/nonexistent/profile.csv"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -69,6 +81,9 @@ fn bad_override_is_named() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
-    assert!(err.contains("stack.control_hz=fast") || err.contains("control_hz"), "{err}");
+    assert!(
+        err.contains("stack.control_hz=fast") || err.contains("control_hz"),
+        "{err}"
+    );
     assert!(!err.contains("panicked"), "{err}");
 }

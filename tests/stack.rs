@@ -49,8 +49,17 @@ fn flat_run_drives_one_metre_and_records_every_tick() {
     for topic in ALL_TOPICS {
         let r = trace.check_ticks(topic.name);
         assert_eq!(r.count as u64, ticks, "{}: {r:?}", topic.name);
-        assert_eq!((r.first, r.last), (Some(0), Some(ticks - 1)), "{}", topic.name);
-        assert_eq!((r.gaps, r.duplicates), (0, 0), "{}: {r:?}", topic.name);
+        assert_eq!(
+            (r.first, r.last),
+            (Some(0), Some(ticks - 1)),
+            "{}",
+            topic.name
+        );
+        assert!(
+            r.is_contiguous() && r.duplicates.is_empty(),
+            "{}: {r:?}",
+            topic.name
+        );
     }
     assert_clean(&run);
 }
@@ -94,10 +103,12 @@ fn rover_holds_still_on_a_ten_degree_slope() {
     assert!(ok, "{err}");
     let trace = recorder::read_trace(&run.mcap()).unwrap();
     let truth = trace.messages("sim/truth");
-    let start = f64s(&truth.first().unwrap()["position_m"]);
-    let end = f64s(&truth.last().unwrap()["position_m"]);
-    let moved = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2) + (end[2] - start[2]).powi(2)).sqrt();
-    let time = truth.last().unwrap()["time_s"].as_f64().unwrap();
+    let start = f64s(&truth.first().unwrap().value["position_m"]);
+    let end = f64s(&truth.last().unwrap().value["position_m"]);
+    let moved =
+        ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2) + (end[2] - start[2]).powi(2))
+            .sqrt();
+    let time = truth.last().unwrap().value["time_s"].as_f64().unwrap();
     assert!(time >= 4.99, "ran only {time} s");
     assert!(moved < 0.002, "moved {moved} m on the slope");
     assert_clean(&run);
@@ -135,12 +146,12 @@ fn killed_controller_is_replaced_while_the_driver_holds_the_safe_state() {
     let motors = trace.messages("rover/hw/motors");
     let safe_tick = motors
         .iter()
-        .filter(|m| m["header"]["tick"].as_u64().unwrap() > last_cmd)
+        .filter(|m| m.value["header"]["tick"].as_u64().unwrap() > last_cmd)
         .find(|m| {
-            let st = m["state"].as_str().unwrap_or("");
+            let st = m.value["state"].as_str().unwrap_or("");
             st.starts_with("Safe")
         })
-        .map(|m| m["header"]["tick"].as_u64().unwrap())
+        .map(|m| m.value["header"]["tick"].as_u64().unwrap())
         .expect("the driver never went to its safe state");
     assert!(
         safe_tick <= last_cmd + 2,
@@ -159,19 +170,28 @@ fn realtime_run_keeps_the_control_rate() {
     let s = run.summary();
     let wall = s["wall_time_s"].as_f64().unwrap();
     let sim = s["duration_s"].as_f64().unwrap();
-    assert!((sim - 10.0).abs() < 1.5, "1 m at 0.1 m/s took {sim} s simulated");
-    assert!(wall > 0.9 * sim && wall < sim + 10.0, "wall {wall} s for {sim} s simulated");
+    assert!(
+        (sim - 10.0).abs() < 1.5,
+        "1 m at 0.1 m/s took {sim} s simulated"
+    );
+    assert!(
+        wall > 0.9 * sim && wall < sim + 10.0,
+        "wall {wall} s for {sim} s simulated"
+    );
     assert!(s["missed_deadlines"].as_u64().is_some());
 
     let trace = recorder::read_trace(&run.mcap()).unwrap();
     let stamps: Vec<f64> = trace
         .messages("rover/sensors")
         .iter()
-        .map(|m| m["header"]["stamp_ns"].as_f64().unwrap())
+        .map(|m| m.value["header"]["stamp_ns"].as_f64().unwrap())
         .collect();
     let mut dt: Vec<f64> = stamps.windows(2).map(|w| (w[1] - w[0]) * 1e-9).collect();
     dt.sort_by(f64::total_cmp);
     let median = dt[dt.len() / 2];
-    assert!((median - 0.01).abs() < 0.0005, "median sensor period {median} s");
+    assert!(
+        (median - 0.01).abs() < 0.0005,
+        "median sensor period {median} s"
+    );
     assert_clean(&run);
 }

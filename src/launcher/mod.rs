@@ -77,8 +77,10 @@ pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
 }
 
 fn check_paths(cfg: &LaunchConfig) -> Result<()> {
-    if matches!(cfg.terrain.kind, TerrainKind::Profile | TerrainKind::Heightmap)
-        && !Path::new(&cfg.terrain.file).is_file()
+    if matches!(
+        cfg.terrain.kind,
+        TerrainKind::Profile | TerrainKind::Heightmap
+    ) && !Path::new(&cfg.terrain.file).is_file()
     {
         bail!(
             "terrain.file: `{}` does not exist or is not a file",
@@ -153,7 +155,10 @@ pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
     let wall = started.elapsed().as_secs_f64();
     let truth = watch.truth.latest()?;
     let motors = watch.motors.latest()?;
-    let metronome = watch.sensors.latest()?.map_or(0, |s| s.missed_periods as u64);
+    let metronome = watch
+        .sensors
+        .latest()?
+        .map_or(0, |s| s.missed_periods as u64);
     let restarts: BTreeMap<String, u32> = sup
         .procs
         .iter()
@@ -169,7 +174,7 @@ pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
     } else if !ok {
         tracing::warn!("process logs kept in {}", run_dir.display());
     }
-    Ok(Summary::new(
+    let mut summary = Summary::new(
         cfg,
         truth.as_ref(),
         motors.as_ref(),
@@ -177,7 +182,14 @@ pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
         restarts,
         wall,
         &reason,
-    ))
+    );
+    if cfg.enabled("recorder") {
+        match recorder::read_trace(Path::new(&cfg.recorder.path)) {
+            Ok(trace) => summary.add_trace_stats(&trace),
+            Err(e) => tracing::warn!("cannot read the trace for torque statistics: {e}"),
+        }
+    }
+    Ok(summary)
 }
 
 fn write_pids(run_dir: &Path, sup: &Supervisor) -> Result<()> {

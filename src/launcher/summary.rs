@@ -40,6 +40,10 @@ pub struct Summary {
     pub restarts_by_process: BTreeMap<String, u32>,
     /// Mechanical energy delivered by the motors (J).
     pub motor_energy_j: f64,
+    /// Mean |motor torque| over wheels and ticks (N·m), from the trace (absent without one).
+    pub mean_abs_torque_nm: Option<f64>,
+    /// Largest |motor torque| of any wheel at any tick (N·m), from the trace.
+    pub peak_abs_torque_nm: Option<f64>,
     /// The MCAP trace (empty when the recorder was disabled).
     pub mcap: String,
     /// Wall-clock time of the run, start-up to stop (s).
@@ -95,6 +99,8 @@ impl Summary {
             restarts: restarts.values().sum(),
             restarts_by_process: restarts,
             motor_energy_j: energy,
+            mean_abs_torque_nm: None,
+            peak_abs_torque_nm: None,
             mcap: if cfg.enabled("recorder") {
                 cfg.recorder.path.clone()
             } else {
@@ -111,13 +117,38 @@ impl Summary {
         }
     }
 
+    /// Adds the torque statistics of the recorded trace (applied motor torques per tick).
+    pub fn add_trace_stats(&mut self, trace: &recorder::Trace) {
+        let mut sum = 0.0;
+        let mut n = 0usize;
+        let mut peak: f64 = 0.0;
+        for m in trace.messages(shm_types::SIM_TRUTH.name) {
+            if let Some(a) = m.value["applied_torque_nm"].as_array() {
+                for x in a.iter().filter_map(|x| x.as_f64()) {
+                    sum += x.abs();
+                    n += 1;
+                    peak = peak.max(x.abs());
+                }
+            }
+        }
+        if n > 0 {
+            self.mean_abs_torque_nm = Some(sum / n as f64);
+            self.peak_abs_torque_nm = Some(peak);
+        }
+    }
+
     /// The human-readable table.
     pub fn render(&self) -> String {
         let mut s = String::new();
         let p = self.final_position_m;
         s.push_str(&format!(
             "run {} ({} mode, {} control, terrain {}, seed {}): {}\n",
-            self.prefix, self.stack_mode, self.controller_mode, self.terrain, self.seed, self.end_reason
+            self.prefix,
+            self.stack_mode,
+            self.controller_mode,
+            self.terrain,
+            self.seed,
+            self.end_reason
         ));
         s.push_str(&format!(
             "  distance        {:8.3} m in {:.2} s simulated ({} ticks), {:.2} s wall, {:.1}x real time\n",
@@ -138,6 +169,11 @@ impl Summary {
             "  motor energy    {:8.3} J\n  missed deadlines {} (commands missing at the simulator: {}), restarts {}\n",
             self.motor_energy_j, self.missed_deadlines, self.missed_commands, self.restarts
         ));
+        if let (Some(mean), Some(peak)) = (self.mean_abs_torque_nm, self.peak_abs_torque_nm) {
+            s.push_str(&format!(
+                "  motor torque    mean |M| {mean:.3} N·m, peak |M| {peak:.3} N·m\n"
+            ));
+        }
         if !self.mcap.is_empty() {
             s.push_str(&format!("  trace           {}\n", self.mcap));
         }

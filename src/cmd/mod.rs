@@ -1,0 +1,4 @@
+//! Offline subcommands and the arguments they share.
+
+pub mod common;
+pub mod compare;

@@ -1,0 +1,43 @@
+//! The controller process: on each state, the torque controller (optimal torques plus the
+//! velocity PID distributed by normal force) or the speed-control baseline, as configured.
+
+use super::Ctx;
+use anyhow::Result;
+use controller::Controller;
+use rover_runtime::{Wake, terminating};
+use shm_types::{STATE, State, TORQUES, Torques, WHEEL_CMD, WheelCmd};
+use std::time::Duration;
+
+pub fn main(ctx: &Ctx) -> Result<()> {
+    let mut ctl = Controller::new(&ctx.cfg);
+    let mut state_in = ctx.rt.input::<State>(&STATE)?;
+    let mut torques_in = ctx.rt.input::<Torques>(&TORQUES)?;
+    let out = ctx.rt.output::<WheelCmd>(&WHEEL_CMD)?;
+    let mut cmd = WheelCmd::default();
+    let dt = ctx.cfg.stack.control_dt();
+    let wants_torques = ctx.cfg.enabled("optimiser");
+    while !terminating() {
+        if state_in.wait(Duration::from_secs(1))? != Wake::Input {
+            continue;
+        }
+        let mut newest = None;
+        while let Some(s) = state_in.take()? {
+            newest = Some(s);
+        }
+        let Some(s) = newest else { continue };
+        let tick = s.header.tick;
+        // In lockstep the optimiser's answer for this very tick is worth a bounded wait; in real
+        // time the newest one is used and the controller judges its age.
+        let torques = if ctx.lockstep() && wants_torques {
+            torques_in
+                .wait_until(ctx.timeout(), |t| t.header.tick >= tick)?
+                .or(torques_in.cached())
+        } else {
+            torques_in.latest()?
+        };
+        ctl.update(&s, torques.as_ref(), tick, dt, &mut cmd);
+        cmd.header = ctx.rt.header(tick, s.header.origin_ns);
+        out.publish(&cmd)?;
+    }
+    Ok(())
+}

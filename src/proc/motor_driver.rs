@@ -1,0 +1,88 @@
+//! The motor-driver process: owns actuator safety. It follows fresh wheel commands within torque
+//! and slew limits; when none arrives within its deadline it outputs its safe state (brake or zero
+//! torque), latched until commands are fresh again, whatever else is alive.
+
+use super::Ctx;
+use anyhow::Result;
+use motor_driver::MotorDriver;
+use rover_runtime::{monotonic_ns, terminating};
+use shm_types::{HW_MOTORS, HW_SENSORS, HwMotors, HwSensors, WHEEL_CMD, WHEELS, WheelCmd};
+
+/// Wheel speeds from the last two encoder samples (the amplifiers' own speed measurement).
+struct WheelRates {
+    prev: Option<HwSensors>,
+    rad_per_count: f64,
+    dt: f64,
+    rates: Option<[f64; WHEELS]>,
+}
+
+impl WheelRates {
+    fn update(&mut self, hw: &HwSensors) {
+        if let Some(p) = &self.prev
+            && hw.header.tick > p.header.tick
+        {
+            let dt = self.dt * (hw.header.tick - p.header.tick) as f64;
+            let mut r = [0.0; WHEELS];
+            for (i, ri) in r.iter_mut().enumerate() {
+                *ri = (hw.encoder_counts[i] - p.encoder_counts[i]) as f64 * self.rad_per_count / dt;
+            }
+            self.rates = Some(r);
+        }
+        self.prev = Some(*hw);
+    }
+}
+
+pub fn main(ctx: &Ctx) -> Result<()> {
+    let mut driver = MotorDriver::new(&ctx.cfg);
+    let mut cmd_in = ctx.rt.input::<WheelCmd>(&WHEEL_CMD)?;
+    let mut hw_in = ctx.rt.input::<HwSensors>(&HW_SENSORS)?;
+    let out = ctx.rt.output::<HwMotors>(&HW_MOTORS)?;
+    let dt = ctx.cfg.stack.control_dt();
+    let mut rates = WheelRates {
+        prev: None,
+        rad_per_count: std::f64::consts::TAU / ctx.cfg.sensors.encoder_cpr as f64,
+        dt,
+        rates: None,
+    };
+    let mut motors = HwMotors::default();
+    let mut last_out: Option<u64> = None;
+    let period_ns = ctx.period().as_nanos() as u64;
+    let mut last_cmd_at: Option<(u64, u64)> = None; // (tick, arrival ns), real time
+    let wait = if ctx.lockstep() {
+        2 * ctx.timeout()
+    } else {
+        ctx.period()
+    };
+    while !terminating() {
+        let got = cmd_in.wait_until(wait, |c| last_out.is_none_or(|t| c.header.tick > t))?;
+        while let Some(hw) = hw_in.take()? {
+            rates.update(&hw);
+        }
+        let (tick, origin) = match (&got, ctx.lockstep()) {
+            (Some(c), _) => {
+                last_cmd_at = Some((c.header.tick, monotonic_ns()));
+                (c.header.tick, c.header.origin_ns)
+            }
+            // Lockstep: the simulator waits for the tick it last published.
+            (None, true) => match rates.prev {
+                Some(hw) if last_out.is_none_or(|t| hw.header.tick > t) => {
+                    (hw.header.tick, hw.header.stamp_ns)
+                }
+                _ => continue,
+            },
+            // Real time: the tick the command stream should have reached by now.
+            (None, false) => match last_cmd_at {
+                Some((t, at)) => (t + (monotonic_ns() - at) / period_ns, monotonic_ns()),
+                None => continue,
+            },
+        };
+        if terminating() {
+            break;
+        }
+        driver.update(got.as_ref(), tick, rates.rates, dt, &mut motors);
+        motors.header = ctx.rt.header(tick, origin);
+        out.publish(&motors)?;
+        last_out = Some(tick);
+    }
+    Ok(())
+}

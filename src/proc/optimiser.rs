@@ -1,0 +1,44 @@
+//! The optimiser process: the quasi-static model for the current state and the torques that
+//! minimise the largest traction-to-normal-force ratio, every tick.
+
+use super::Ctx;
+use anyhow::Result;
+use optimiser::{Optimiser, RoverState};
+use rover_runtime::{Wake, monotonic_ns, terminating};
+use shm_types::{STATE, State, TORQUES, Torques};
+use std::time::Duration;
+
+/// The model's input from the estimator's state sample.
+fn rover_state(s: &State) -> RoverState {
+    RoverState {
+        contact_angle: s.contact_angle_rad,
+        bogie: s.bogie_rad,
+        fork: s.fork_rad,
+        roll: s.roll_rad,
+        pitch: s.pitch_rad,
+    }
+}
+
+pub fn main(ctx: &Ctx) -> Result<()> {
+    let mut opt = Optimiser::from_config(&ctx.cfg);
+    let mut state_in = ctx.rt.input::<State>(&STATE)?;
+    let out = ctx.rt.output::<Torques>(&TORQUES)?;
+    while !terminating() {
+        if state_in.wait(Duration::from_secs(1))? != Wake::Input {
+            continue;
+        }
+        // Solve for the newest state only: an old state's torques are of no use.
+        let mut newest = None;
+        while let Some(s) = state_in.take()? {
+            newest = Some(s);
+        }
+        let Some(s) = newest else { continue };
+        let t0 = monotonic_ns();
+        let solution = opt.solve(&rover_state(&s));
+        let solve_ns = monotonic_ns() - t0;
+        let torques =
+            solution.to_torques(ctx.rt.header(s.header.tick, s.header.origin_ns), solve_ns);
+        out.publish(&torques)?;
+    }
+    Ok(())
+}

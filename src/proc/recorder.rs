@@ -1,0 +1,112 @@
+//! The recorder process: every topic into one MCAP file, never on the control path. Deep
+//! subscriber buffers absorb its lag; chunks are flushed often, so a killed recorder loses at most
+//! its last chunk; on SIGTERM it drains every buffer before it finishes the file.
+
+use super::Ctx;
+use anyhow::{Context, Result};
+use recorder::{ChannelId, McapRecorder};
+use rover_runtime::{Input, Runtime, monotonic_ns, terminating};
+use serde::Serialize;
+use shm_types::*;
+use std::collections::BTreeMap;
+use std::time::Duration;
+
+/// Samples the recorder may lag behind before the oldest are overwritten.
+const BUFFER: usize = 1024;
+
+/// One recorded topic.
+struct Tap<T: rover_runtime::Payload> {
+    input: Input<T>,
+    channel: ChannelId<T>,
+    sequence: u32,
+}
+
+trait Drain {
+    fn drain(&mut self, rec: &mut McapRecorder) -> Result<usize>;
+}
+
+impl<T> Drain for Tap<T>
+where
+    T: rover_runtime::Payload + Serialize + schemars::JsonSchema + HasHeader,
+{
+    fn drain(&mut self, rec: &mut McapRecorder) -> Result<usize> {
+        let mut n = 0;
+        while let Some(s) = self.input.take()? {
+            rec.write(
+                self.channel,
+                monotonic_ns(),
+                s.header().stamp_ns,
+                self.sequence,
+                &s,
+            )?;
+            self.sequence = self.sequence.wrapping_add(1);
+            n += 1;
+        }
+        Ok(n)
+    }
+}
+
+fn tap<T>(rt: &Runtime, rec: &mut McapRecorder, topic: &Topic) -> Result<Box<dyn Drain>>
+where
+    T: rover_runtime::Payload + Serialize + schemars::JsonSchema + HasHeader,
+{
+    let channel = rec.add_topic::<T>(topic.name)?;
+    let input = rt.input_buffered::<T>(topic, BUFFER)?;
+    Ok(Box::new(Tap {
+        input,
+        channel,
+        sequence: 0,
+    }))
+}
+
+pub fn main(ctx: &Ctx) -> Result<()> {
+    let cfg = &ctx.cfg;
+    let path = std::path::Path::new(&cfg.recorder.path);
+    let mut rec = McapRecorder::create(path, cfg.recorder.compression, cfg.recorder.chunk_kib)
+        .with_context(|| format!("recorder.path = {}", path.display()))?;
+    let mut meta = BTreeMap::new();
+    meta.insert(
+        "controller_mode".into(),
+        cfg.controller.mode.as_str().into(),
+    );
+    meta.insert(
+        "stack_mode".into(),
+        format!("{:?}", cfg.stack.mode).to_lowercase(),
+    );
+    meta.insert("seed".into(), cfg.stack.seed.to_string());
+    meta.insert("solver".into(), cfg.optimiser.solver.as_str().into());
+    meta.insert("launch_toml".into(), toml::to_string(cfg)?);
+    rec.write_metadata(recorder::RUN_METADATA, meta)?;
+
+    let rt = &ctx.rt;
+    let mut taps: Vec<Box<dyn Drain>> = vec![
+        tap::<HwSensors>(rt, &mut rec, &HW_SENSORS)?,
+        tap::<Sensors>(rt, &mut rec, &SENSORS)?,
+        tap::<State>(rt, &mut rec, &STATE)?,
+        tap::<Torques>(rt, &mut rec, &TORQUES)?,
+        tap::<WheelCmd>(rt, &mut rec, &WHEEL_CMD)?,
+        tap::<HwMotors>(rt, &mut rec, &HW_MOTORS)?,
+        tap::<SimTruth>(rt, &mut rec, &SIM_TRUTH)?,
+    ];
+    // Woken by the last sample of each tick (the motor command), bounded so that a dead motor
+    // driver does not stop the recording of everything else.
+    let mut wake = rt.input::<HwMotors>(&HW_MOTORS)?;
+    while !terminating() {
+        wake.wait(Duration::from_millis(10))?;
+        let _ = wake.latest()?;
+        for t in taps.iter_mut() {
+            t.drain(&mut rec)?;
+        }
+    }
+    for t in taps.iter_mut() {
+        t.drain(&mut rec)?;
+    }
+    let done = rec.finish()?;
+    for (topic, n) in &done.non_finite {
+        if *n > 0 {
+            tracing::warn!("{n} samples on {topic} held NaN or infinity (recorded as null)");
+        }
+    }
+    tracing::info!("wrote {} ({} bytes)", done.path.display(), done.bytes);
+    Ok(())
+}

@@ -1,0 +1,62 @@
+//! The sensor process: raw device readings to validated SI units. In lockstep it converts every
+//! raw sample as it arrives; in real time it is the stack's metronome at the control rate.
+
+use super::Ctx;
+use anyhow::Result;
+use rover_runtime::{Metronome, Wake, monotonic_ns, terminating};
+use sensor::SensorConverter;
+use shm_types::{HW_SENSORS, HwSensors, SENSORS, Sensors};
+use std::time::Duration;
+
+pub fn main(ctx: &Ctx) -> Result<()> {
+    let mut conv = SensorConverter::new(&ctx.cfg);
+    let mut raw_in = ctx.rt.input::<HwSensors>(&HW_SENSORS)?;
+    let out = ctx.rt.output::<Sensors>(&SENSORS)?;
+    let mut sample = Sensors::default();
+    let dt = ctx.cfg.stack.control_dt();
+
+    if ctx.lockstep() {
+        while !terminating() {
+            if raw_in.wait(Duration::from_secs(1))? != Wake::Input {
+                continue;
+            }
+            while let Some(raw) = raw_in.take()? {
+                conv.convert(&raw, dt, &mut sample);
+                sample.header = ctx.rt.header(raw.header.tick, raw.header.stamp_ns);
+                out.publish(&sample)?;
+            }
+        }
+        return Ok(());
+    }
+
+    // Real time: wait for the hardware to speak, then tick on our own clock.
+    while !terminating() && raw_in.wait(Duration::from_millis(100))? != Wake::Input {}
+    let mut metronome = Metronome::new(ctx.period());
+    let mut tick = 0u64;
+    let mut last_stamp = 0u64;
+    while !terminating() {
+        if metronome.wait().is_none() {
+            continue;
+        }
+        let origin = monotonic_ns();
+        let Some(raw) = raw_in.latest()? else {
+            continue;
+        };
+        let dt = if last_stamp == 0 {
+            dt
+        } else {
+            (origin - last_stamp) as f64 * 1e-9
+        };
+        last_stamp = origin;
+        conv.convert(&raw, dt, &mut sample);
+        if origin.saturating_sub(raw.header.stamp_ns) > 3 * ctx.period().as_nanos() as u64 {
+            // The hardware has gone quiet: nothing in this sample is current.
+            sample.valid = 0;
+        }
+        sample.missed_periods = metronome.missed() as u32;
+        sample.header = ctx.rt.header(tick, origin);
+        out.publish(&sample)?;
+        tick += 1;
+    }
+    Ok(())
+}

@@ -1,0 +1,60 @@
+//! The simulator process: plays the rover hardware. In lockstep it is the clock: publish tick k,
+//! wait (bounded) for the motor command of tick k, step one control period. In real time it steps
+//! against the wall clock and applies the newest motor command.
+
+use super::Ctx;
+use anyhow::Result;
+use rover_runtime::{Metronome, monotonic_ns, terminating};
+use shm_types::{HW_MOTORS, HW_SENSORS, HwMotors, HwSensors, SIM_TRUTH, SimTruth};
+use simulator::Simulator;
+use std::time::Duration;
+
+pub fn main(ctx: &Ctx) -> Result<()> {
+    let mut sim = Simulator::new(&ctx.cfg)?;
+    let hw_out = ctx.rt.output::<HwSensors>(&HW_SENSORS)?;
+    let truth_out = ctx.rt.output::<SimTruth>(&SIM_TRUTH)?;
+    let mut motors_in = ctx.rt.input::<HwMotors>(&HW_MOTORS)?;
+    super::topology::wait_for_peers(ctx)?;
+
+    let mut hw = HwSensors::default();
+    let mut truth = SimTruth::default();
+    let wait = 4 * ctx.timeout();
+    let mut metronome = (!ctx.lockstep()).then(|| Metronome::new(ctx.period()));
+    while !terminating() {
+        let tick = sim.tick();
+        let origin = monotonic_ns();
+        sim.sense(&mut hw, &mut truth);
+        hw.header = ctx.rt.header(tick, origin);
+        truth.header = ctx.rt.header(tick, origin);
+        hw_out.publish(&hw)?;
+        truth_out.publish(&truth)?;
+        if sim.finished() {
+            // The scenario is over: keep the last state published and wait for the launcher.
+            while !terminating() {
+                let _ = motors_in.wait(Duration::from_millis(100))?;
+                let _ = motors_in.latest()?;
+            }
+            break;
+        }
+        let cmd = match metronome.as_mut() {
+            None => motors_in.wait_until(wait, |m| m.header.tick == tick)?,
+            Some(m) => {
+                if m.wait().is_none() {
+                    continue;
+                }
+                // The amplifier watchdog: a command counts while it is younger than the deadline.
+                let newest = motors_in.latest()?;
+                let fresh = newest.filter(|c| {
+                    let age = monotonic_ns().saturating_sub(c.header.stamp_ns);
+                    age < ctx.cfg.motor_driver.deadline_periods * ctx.period().as_nanos() as u64
+                });
+                fresh
+            }
+        };
+        if terminating() {
+            break;
+        }
+        sim.step(cmd.as_ref());
+    }
+    Ok(())
+}
