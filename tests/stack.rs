@@ -117,7 +117,9 @@ fn rover_holds_still_on_a_ten_degree_slope() {
 #[test]
 fn killed_controller_is_replaced_while_the_driver_holds_the_safe_state() {
     let mut run = Run::new("kill");
-    run.spawn(&["stack.distance_m=2.0"]);
+    // A short lockstep timeout makes every tick without a controller cost only 2 × 20 ms of
+    // the driver's wait, so the restart (≥ 100 ms backoff) spans several ticks.
+    run.spawn(&["stack.distance_m=2.0", "stack.lockstep_timeout_ms=20"]);
     let start = Instant::now();
     let pid = loop {
         if let Some(p) = run.pids().and_then(|p| p["controller"].as_u64()) {
@@ -157,8 +159,24 @@ fn killed_controller_is_replaced_while_the_driver_holds_the_safe_state() {
         safe_tick <= last_cmd + 2,
         "safe state at tick {safe_tick}, last command at {last_cmd}"
     );
+    assert!(
+        gap.1 > last_cmd + 2,
+        "outage too short to test the deadline: {gap:?}"
+    );
+    let rearmed = motors
+        .iter()
+        .filter(|m| m.value["header"]["tick"].as_u64().unwrap() >= gap.1)
+        .find(|m| m.value["state"] == "Armed")
+        .map(|m| m.value["header"]["tick"].as_u64().unwrap())
+        .expect("the driver re-armed once commands were fresh again");
+    let rearm_ticks = 3;
+    assert!(
+        rearmed >= gap.1 + rearm_ticks - 1,
+        "re-armed at {rearmed} after commands resumed at {}",
+        gap.1
+    );
     let ticks = s["ticks"].as_u64().unwrap();
-    assert!(gap.1 < ticks - 1, "the run continued after the restart");
+    assert!(rearmed < ticks - 1, "the run continued after the restart");
     assert_clean(&run);
 }
 
