@@ -1,1 +1,165 @@
-//! simulator
+//! The simulated world of the SOLERO-type rover (Lamon & Siegwart): a rapier3d scene with the
+//! articulated rover on flat ground, a slope, the paper's generated terrains or a user's file,
+//! emulated tactile wheels, raw sensors and ground truth. A pure library: the simulator process
+//! wraps it in IPC.
+//!
+//! ```no_run
+//! let cfg = rover_config::LaunchConfig::default();
+//! let mut sim = simulator::Simulator::new(&cfg)?; // terrain + rover, dropped and settled
+//! let (mut hw, mut truth) = (simulator::blank_hw_sensors(), simulator::blank_truth());
+//! while !sim.finished() {
+//!     sim.sense(&mut hw, &mut truth); // tick k: raw readings and ground truth
+//!     sim.step_torques(&[0.3; 6]);    // one control period of physics
+//! }
+//! # Ok::<(), simulator::SimError>(())
+//! ```
+//!
+//! # Conventions (shared with the quasi-static model and the estimator)
+//! - **World**: z up. The rover starts at `sim.start_xy_m` heading `sim.start_yaw_deg` (0 = +x),
+//!   is dropped onto the ground (tilted like the plane through the ground under its wheels,
+//!   lowest wheel 3 mm above it) and settles for `sim.settle_s` (zero torque, brakes on) before
+//!   tick 0.
+//! - **Body frame**: x forward, y left, z up; origin (the body reference point) midway between
+//!   the front and rear axles at axle height in the nominal pose. World-from-body rotation
+//!   `Rz(yaw)·Ry(−pitch)·Rx(roll)`: roll about +x (left side up positive), pitch nose-up positive.
+//! - **Links**: main body (box `body_size_m` at `body_com_m`, `body_mass_kg`, plus the rear
+//!   steering mass above the rear axle); fork (revolute about body y at `fork_pivot_m`, limits
+//!   `fork_limits_deg`, link mass midway pivot–axle, front steering mass above the front axle);
+//!   two bogies (revolute about y at their pivots, ±`bogie_limit_deg`, link mass between pivot
+//!   and axle line; right = left mirrored in y); six cylinder wheels (revolute about their axle).
+//!   Front and rear wheels are steered by `steering_deg` about their carrier's z, locked.
+//! - **Link angles**: `rot_up(a, v) = (v.x cos a − v.z sin a, v.y, v.x sin a + v.z cos a)`;
+//!   bogie axle = pivot + rot_up(β, nominal − pivot), fork likewise with φ; positive = the link's
+//!   front wheel up. Bogie axles nominally at pivot.x ± spacing/2, z = 0; front axle at φ = 0.
+//! - **Fork spring**: moment on the fork about +y = `Rover::fork_spring_moment(φ)` (positive
+//!   pushes the front wheel down), reaction on the body, applied as a torque every physics step,
+//!   plus a viscous `FORK_DAMPING·φ̇` that vanishes at rest.
+//! - **Contact angle γ** (relative to the body, about the wheel axle from straight down,
+//!   positive towards the front): contact point = axle + R(sin γ, 0, −cos γ) in the body x–z
+//!   plane; normal force N along (−sin γ, 0, cos γ), traction T along (cos γ, 0, sin γ) (forward
+//!   positive), lateral along the axle (+y). With several contact points, γ is the circular mean
+//!   of their angles weighted by their normal forces; with none, the previous γ is held.
+//! - **Tactile sensors**: 16 per wheel at 2πj/16 from straight down *in the carrier frame*
+//!   (fork, bogie, or body for the rear wheel), positive towards the front; so
+//!   γ_body = γ_carrier + β for a bogie wheel (φ for the front wheel, 0 for the rear wheel).
+//!   Count = round(clamp(load/`tactile_full_scale_n` + noise, 0, 1)·(2^`tactile_bits` − 1)), the
+//!   load being the sensor's share of the normal force averaged over the control period (see
+//!   [`contact`] for the kernel).
+//! - **Motors**: M_i positive drives forward: +M_i about the wheel's axle (+y of the body) on
+//!   the wheel, −M_i on its carrier; saturated at `rover.torque_max_nm`. No command in a period
+//!   (`step(None)`): the watchdog applies `motor_driver.safe_state` — zero torque, or a brake
+//!   −`brake_gain`·ω saturated at the motor limit, solved implicitly as the joint's velocity
+//!   motor so it is stable at any gain.
+//! - **Rolling resistance**: −c·N·R·tanh(ω/ε) on each wheel (c = `terrain.rolling_resistance`,
+//!   N its current normal force, ω its spin about the axle, ε = [`ROLLING_EPS_RAD_S`]), reacted
+//!   by the ground. Coulomb friction `terrain.friction` on wheels and body.
+//! - **Slip** (eq. 8): per tick s_i = Δw_i − Δθ_i·R, with Δw the true displacement of the wheel
+//!   centre along its rolling direction (the traction direction at its contact angle; summed over
+//!   the physics steps of the tick) and Δθ the wheel's rotation relative to its carrier;
+//!   Σ|s| per wheel accumulates from tick 0.
+//! - **Raw sensors** (`HwSensors`): encoders floor(θ·cpr/2π), cumulative from tick 0; absolute
+//!   angle sensors round(a·2^bits/2π) mod 2^bits (0 ↦ 0, negative wraps); IMU at the reference
+//!   point: specific force (mean acceleration over the period minus gravity, body frame) and
+//!   the mean body rate over the period plus a constant seeded bias, each with white noise,
+//!   in counts of their LSB. All noise comes from one ChaCha8 stream seeded by `stack.seed`.
+//!
+//! # Modelling choices (and why)
+//! - **Joints**: rapier impulse revolute joints (about half the cost of multibody joints in a
+//!   rover-sized scene), warm-started (`warmstart_joints`), limits on the fork and bogies.
+//!   The wheel joints carry no motor except while the watchdog brakes.
+//! - **Step and iterations**: one physics step is `1/stack.physics_hz` with
+//!   `sim.solver_iterations` solver iterations (rapier's internal substeps). Convergence on a
+//!   2 m type-1 run at 0.1 m/s with an equal-torque speed hold (total slip S of eq. 9,
+//!   `examples/converge.rs`): S = 8.576 m at 1 kHz/8 iterations, 8.541 m at 2 kHz (−0.4 %),
+//!   8.414 m at 4 kHz, 8.712 m at 500 Hz; 4 iterations 8.453 m (−1.4 %), 2 iterations
+//!   8.351 m (−2.6 %). The test suite asserts < 5 % for halving the step. (Most of S is the
+//!   front wheel spinning at the crest of the hill, where equal torques leave it with 6 N.)
+//! - **Ground shapes**: flat ground and slopes are exact half-spaces (parry's half-space vs
+//!   cylinder contact is analytic: the rim line, no GJK); profiles are triangle strips through
+//!   their vertices; 3D terrains are heightfields. `FIX_INTERNAL_EDGES` on meshes/heightfields.
+//! - **Exact wheel contacts** ([`contact::WheelContactHook`]): parry's cylinder–triangle contacts
+//!   come from GJK on the curved rim, whose points are off by up to ~0.5° of arc; as solver lever
+//!   arms they give a resting wheel a spurious torque comparable to its rolling resistance (the
+//!   rover creeps). The hook rebuilds each face contact from the rim geometry and the exact face
+//!   plane; edge contacts (step corners) keep parry's points.
+//! - **Contacts**: Coulomb friction model (one friction cone per point, so per-point friction
+//!   impulses are exact), friction also in the solver's bias pass (without it, joint position
+//!   corrections drag friction-locked wheels and leave internal lateral preloads near µN),
+//!   contact recycling off (fresh contacts every step for the tactile emulation), prediction
+//!   distance [`PREDICTION_M`] (5 mm instead of 2 cm: fewer terrain triangles per wheel).
+//! - Only the wheels and the body box collide, and only with the terrain.
+//! - **Costs** (this 2-core machine, default config, varying with the machine's load): ≈ 95–130
+//!   µs per physics step on flat, slope and type-1 ground (8–10× real time for the simulator
+//!   alone at 1 kHz/8 iterations; 4 iterations take ≈ 65 % of that, 2 iterations ≈ 45 %);
+//!   heightfields cost ≈ 0.9 ms per step at 2 cm spacing (parry runs GJK against every triangle
+//!   under each wheel), ≈ 0.35–0.45 ms at 4 cm. See [`perf`].
+//!
+//! # Tactile estimator
+//! The sensors emulate a tyre: each contact point's normal force is shared by the two nearest
+//! sensors (see [`contact`]). With the default noise on all 16 sensors, a plain weighted mean
+//! is noise-limited (≈ 0.16 N/N rad from the empty sensors); weighing each reading above a 3σ
+//! noise floor (`max(0, r − 3σ)`) gives < 0.3° on slopes and ≈ 1° at a step edge (tests).
+
+pub mod contact;
+pub mod drive;
+mod error;
+pub mod math;
+pub mod perf;
+pub mod preview;
+pub mod rover;
+mod sim;
+pub mod terrain;
+
+pub use error::SimError;
+pub use preview::{PreviewInfo, preview};
+pub use sim::{
+    DROP_CLEARANCE_M, FORK_DAMPING, GRAVITY, PREDICTION_M, ROLLING_EPS_RAD_S, Simulator,
+};
+pub use terrain::{Ground, HeightGrid, Profile, Terrain};
+
+use shm_types::{Header, HwSensors, SimTruth, TACTILE_SENSORS, WHEELS};
+
+/// An all-zero `HwSensors` to be filled by [`Simulator::sense`].
+pub fn blank_hw_sensors() -> HwSensors {
+    HwSensors {
+        header: Header::default(),
+        encoder_counts: [0; WHEELS],
+        bogie_counts: [0; 2],
+        fork_counts: 0,
+        reserved: 0,
+        accel_counts: [0; 3],
+        gyro_counts: [0; 3],
+        tactile_counts: [[0; TACTILE_SENSORS]; WHEELS],
+    }
+}
+
+/// An all-zero `SimTruth` to be filled by [`Simulator::sense`].
+pub fn blank_truth() -> SimTruth {
+    SimTruth {
+        header: Header::default(),
+        time_s: 0.0,
+        position_m: [0.0; 3],
+        orientation: [1.0, 0.0, 0.0, 0.0],
+        rpy_rad: [0.0; 3],
+        velocity_mps: [0.0; 3],
+        angular_velocity_rad_s: [0.0; 3],
+        speed_mps: 0.0,
+        distance_m: 0.0,
+        wheel_center_m: [[0.0; 3]; WHEELS],
+        wheel_angle_rad: [0.0; WHEELS],
+        wheel_disp_m: [0.0; WHEELS],
+        wheel_slip_m: [0.0; WHEELS],
+        wheel_slip_total_m: [0.0; WHEELS],
+        normal_n: [0.0; WHEELS],
+        traction_n: [0.0; WHEELS],
+        lateral_n: [0.0; WHEELS],
+        contact_angle_rad: [0.0; WHEELS],
+        bogie_rad: [0.0; 2],
+        fork_rad: 0.0,
+        applied_torque_nm: [0.0; WHEELS],
+        motor_energy_j: 0.0,
+        contact_mask: 0,
+        finished: 0,
+        missed_commands: 0,
+    }
+}

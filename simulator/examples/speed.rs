@@ -1,0 +1,22 @@
+//! Times the simulator alone (no IPC) on a terrain kind.
+//!
+//! `cargo run --release -p simulator --example speed -- [flat|slope|type1|type2] [SECONDS] [SPACING_M]`
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let mut cfg = rover_config::LaunchConfig::default();
+    cfg.terrain.kind = match args.get(1).map(String::as_str).unwrap_or("type2") {
+        "flat" => rover_config::TerrainKind::Flat,
+        "slope" => rover_config::TerrainKind::Slope,
+        "type1" => rover_config::TerrainKind::Type1,
+        _ => rover_config::TerrainKind::Type2,
+    };
+    cfg.terrain.slope_deg = 10.0;
+    let secs: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10.0);
+    if let Some(sp) = args.get(3).and_then(|s| s.parse().ok()) {
+        cfg.terrain.spacing_m = sp;
+    }
+    match simulator::perf::measure_speed(&cfg, secs) {
+        Ok(r) => println!("{:?}: {r:#?}", cfg.terrain.kind),
+        Err(e) => eprintln!("{e}"),
+    }
+}

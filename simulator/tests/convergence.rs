@@ -1,0 +1,34 @@
+//! The physics step is small enough: halving it changes the total slip S (eq. 9) of a 2 m
+//! type-1 run by far less than 5 %. (Measured: 8.576 m at 1 kHz, 8.541 m at 2 kHz; 4 solver
+//! iterations 8.453 m, 2 iterations 8.351 m; see `examples/converge.rs`.)
+
+use rover_config::{LaunchConfig, TerrainKind};
+use simulator::{Simulator, blank_hw_sensors, blank_truth, drive::SpeedHold};
+
+fn total_slip(physics_hz: f64) -> (f64, f64) {
+    let mut cfg = LaunchConfig::default();
+    cfg.terrain.kind = TerrainKind::Type1;
+    cfg.stack.physics_hz = physics_hz;
+    cfg.stack.distance_m = 2.0;
+    cfg.stack.duration_s = 60.0;
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let mut hold = SpeedHold::new(cfg.controller.speed_mps, cfg.rover.torque_max_nm);
+    let (mut hw, mut t) = (blank_hw_sensors(), blank_truth());
+    while !sim.finished() {
+        sim.sense(&mut hw, &mut t);
+        let m = hold.torques(&t, cfg.stack.control_dt());
+        sim.step_torques(&m);
+    }
+    sim.sense(&mut hw, &mut t);
+    (t.wheel_slip_total_m.iter().sum(), t.distance_m)
+}
+
+#[test]
+fn halving_the_physics_step_changes_total_slip_by_less_than_5_percent() {
+    let (s1, d1) = total_slip(1000.0);
+    let (s2, d2) = total_slip(2000.0);
+    eprintln!("S = {s1:.4} m at 1 kHz, {s2:.4} m at 2 kHz");
+    assert!(d1 >= 2.0 && d2 >= 2.0);
+    assert!(s1 > 0.01, "a type-1 run slips measurably: {s1}");
+    assert!((s1 - s2).abs() < 0.05 * s1, "S changed from {s1} to {s2}");
+}

@@ -1,0 +1,264 @@
+//! Physics of the simulated rover: statics, holding on a slope, driving, the watchdog,
+//! determinism. Every number the tests compare against is derived from the launch config.
+
+use rover_config::{LaunchConfig, SafeState, TerrainKind};
+use shm_types::{HwSensors, SimTruth, WHEELS};
+use simulator::drive::SpeedHold;
+use simulator::{GRAVITY, Simulator, blank_hw_sensors, blank_truth};
+
+fn sense(sim: &mut Simulator) -> (HwSensors, SimTruth) {
+    let (mut hw, mut t) = (blank_hw_sensors(), blank_truth());
+    sim.sense(&mut hw, &mut t);
+    (hw, t)
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+#[test]
+fn rapier_mass_is_the_configured_mass() {
+    let cfg = LaunchConfig::default();
+    let sim = Simulator::new(&cfg).unwrap();
+    let m = cfg.rover.total_mass();
+    assert!(
+        (sim.total_mass() - m).abs() < 1e-4 * m,
+        "{} vs {m}",
+        sim.total_mass()
+    );
+}
+
+#[test]
+fn at_rest_on_flat_ground_the_normal_forces_carry_the_weight() {
+    let cfg = LaunchConfig::default();
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let weight = cfg.rover.total_mass() * GRAVITY;
+    for _ in 0..50 {
+        sim.step_torques(&[0.0; WHEELS]);
+        let (_, t) = sense(&mut sim);
+        let sum: f64 = t.normal_n.iter().sum();
+        assert!(
+            (sum - weight).abs() < 0.01 * weight,
+            "Σ N = {sum:.2} N, weight {weight:.2} N"
+        );
+        assert_eq!(t.contact_mask, 0b111111, "every wheel touches the ground");
+        for i in 0..WHEELS {
+            assert!(t.normal_n[i] > 5.0, "wheel {i} carries {} N", t.normal_n[i]);
+            assert!(t.contact_angle_rad[i].abs() < 0.2f64.to_radians());
+        }
+        assert!(!sim.body_touches_ground());
+    }
+}
+
+fn slope_cfg(deg: f64) -> LaunchConfig {
+    let mut cfg = LaunchConfig::default();
+    cfg.terrain.kind = TerrainKind::Slope;
+    cfg.terrain.slope_deg = deg;
+    cfg.terrain.friction = 0.7;
+    cfg
+}
+
+/// Equal torques that balance the downhill pull: Σ T = W sin α, T = M / R.
+fn holding_torque(cfg: &LaunchConfig) -> f64 {
+    cfg.rover.total_mass()
+        * GRAVITY
+        * cfg.terrain.slope_deg.to_radians().sin()
+        * cfg.rover.wheel_radius()
+        / WHEELS as f64
+}
+
+#[test]
+fn equal_holding_torques_hold_the_rover_on_a_10_degree_slope() {
+    let cfg = slope_cfg(10.0);
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let m = holding_torque(&cfg);
+    let (_, t0) = sense(&mut sim);
+    let mut worst = 0.0f64;
+    for _ in 0..500 {
+        sim.step_torques(&[m; WHEELS]);
+        let (_, t) = sense(&mut sim);
+        worst = worst.max(dist(t.position_m, t0.position_m));
+    }
+    let (_, t) = sense(&mut sim);
+    assert!(worst < 0.002, "moved {worst:.5} m in 5 s");
+    // The contact forces balance gravity: traction W sin α, normal W cos α.
+    let w = cfg.rover.total_mass() * GRAVITY;
+    let a = cfg.terrain.slope_deg.to_radians();
+    let st: f64 = t.traction_n.iter().sum();
+    let sn: f64 = t.normal_n.iter().sum();
+    assert!((st - w * a.sin()).abs() < 0.01 * w, "Σ T = {st}");
+    assert!((sn - w * a.cos()).abs() < 0.01 * w, "Σ N = {sn}");
+    assert!(
+        (t.rpy_rad[1] - a).abs() < 0.5f64.to_radians(),
+        "pitch {}",
+        t.rpy_rad[1]
+    );
+    assert!(t.wheel_slip_total_m.iter().sum::<f64>() < 0.002);
+}
+
+#[test]
+fn constant_equal_torques_drive_forward_and_slip_is_reported_per_wheel() {
+    let cfg = LaunchConfig::default();
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let (_, t0) = sense(&mut sim);
+    let mut slip_sum = [0.0; WHEELS];
+    let mut disp_sum = [0.0; WHEELS];
+    for _ in 0..300 {
+        sim.step_torques(&[0.08; WHEELS]);
+        let (_, t) = sense(&mut sim);
+        for i in 0..WHEELS {
+            slip_sum[i] += t.wheel_slip_m[i].abs();
+            disp_sum[i] += t.wheel_disp_m[i];
+        }
+    }
+    let (hw, t) = sense(&mut sim);
+    let dx = t.position_m[0] - t0.position_m[0];
+    assert!(dx > 0.2, "moved {dx} m forward");
+    assert!(
+        t.position_m[1].abs() < 0.01 * dx,
+        "drifted sideways {}",
+        t.position_m[1]
+    );
+    assert!((t.distance_m - dx).abs() < 0.01 * dx);
+    assert!(t.speed_mps > 0.0);
+    for i in 0..WHEELS {
+        assert!((slip_sum[i] - t.wheel_slip_total_m[i]).abs() < 1e-12);
+        assert!(
+            t.wheel_slip_total_m[i] < 0.02 * dx,
+            "wheel {i} slipped {}",
+            t.wheel_slip_total_m[i]
+        );
+        assert!(
+            (disp_sum[i] - dx).abs() < 0.02 * dx,
+            "wheel {i} displacement {}",
+            disp_sum[i]
+        );
+        // Rolling without slip: the wheel turned by its displacement over R, and the encoder
+        // counts agree with the true wheel angle.
+        let turns = t.wheel_angle_rad[i] * cfg.rover.wheel_radius();
+        assert!((turns - disp_sum[i]).abs() < 0.02 * dx);
+        let counts = (t.wheel_angle_rad[i] / std::f64::consts::TAU * cfg.sensors.encoder_cpr as f64)
+            .floor() as i64;
+        assert_eq!(hw.encoder_counts[i], counts);
+        assert!((t.applied_torque_nm[i] - 0.08).abs() < 1e-12);
+    }
+    assert!(t.motor_energy_j > 0.0);
+}
+
+#[test]
+fn torques_are_saturated_and_non_finite_ones_ignored() {
+    let cfg = LaunchConfig::default();
+    let mut sim = Simulator::new(&cfg).unwrap();
+    sim.step_torques(&[100.0, -100.0, f64::NAN, f64::INFINITY, 0.1, 0.0]);
+    let (_, t) = sense(&mut sim);
+    let m = cfg.rover.torque_max_nm;
+    let want = [m, -m, 0.0, 0.0, 0.1, 0.0];
+    for (got, want) in t.applied_torque_nm.iter().zip(want) {
+        assert!((got - want).abs() < 1e-9, "{:?}", t.applied_torque_nm);
+    }
+}
+
+#[test]
+fn watchdog_brakes_or_frees_the_wheels_and_counts_missed_commands() {
+    for state in [SafeState::Brake, SafeState::ZeroTorque] {
+        let mut cfg = LaunchConfig::default();
+        cfg.motor_driver.safe_state = state;
+        let mut sim = Simulator::new(&cfg).unwrap();
+        for _ in 0..100 {
+            sim.step_torques(&[0.3; WHEELS]);
+        }
+        let (_, fast) = sense(&mut sim);
+        for _ in 0..50 {
+            sim.step(None);
+        }
+        let (_, t) = sense(&mut sim);
+        assert_eq!(t.missed_commands, 50);
+        match state {
+            // The brake stops the rover within half a second (µ·g is the limit: ~0.1 s here).
+            SafeState::Brake => {
+                assert!(t.speed_mps.abs() < 0.02, "still at {} m/s", t.speed_mps);
+                for i in 0..WHEELS {
+                    assert!(t.applied_torque_nm[i].abs() <= cfg.rover.torque_max_nm + 1e-9);
+                }
+            }
+            // Zero torque: it coasts, slowed only by rolling resistance.
+            SafeState::ZeroTorque => {
+                assert!(
+                    t.speed_mps > 0.8 * fast.speed_mps,
+                    "{} vs {}",
+                    t.speed_mps,
+                    fast.speed_mps
+                );
+                assert_eq!(t.applied_torque_nm, [0.0; WHEELS]);
+            }
+        }
+    }
+}
+
+#[test]
+fn a_run_finishes_by_distance_or_duration() {
+    let mut cfg = LaunchConfig::default();
+    cfg.stack.distance_m = 0.05;
+    cfg.stack.duration_s = 3.0;
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let mut hold = SpeedHold::new(0.1, cfg.rover.torque_max_nm);
+    let (mut hw, mut t) = (blank_hw_sensors(), blank_truth());
+    while !sim.finished() {
+        sim.sense(&mut hw, &mut t);
+        let m = hold.torques(&t, cfg.stack.control_dt());
+        sim.step_torques(&m);
+        assert!(sim.tick() < 300, "never finished");
+    }
+    sim.sense(&mut hw, &mut t);
+    assert_eq!(t.finished, 1);
+    assert!(t.distance_m >= 0.05 && t.time_s < 3.0);
+
+    cfg.stack.distance_m = 0.0;
+    cfg.stack.duration_s = 0.5;
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let mut n = 0;
+    while !sim.finished() {
+        sim.step_torques(&[0.0; WHEELS]);
+        n += 1;
+    }
+    assert_eq!(n, 50);
+}
+
+fn trace(cfg: &LaunchConfig, ticks: usize) -> Vec<(HwSensors, SimTruth)> {
+    let mut sim = Simulator::new(cfg).unwrap();
+    let mut hold = SpeedHold::new(0.1, cfg.rover.torque_max_nm);
+    let mut out = Vec::new();
+    for k in 0..ticks {
+        let (hw, t) = sense(&mut sim);
+        let m = hold.torques(&t, cfg.stack.control_dt());
+        if k % 37 == 5 {
+            sim.step(None);
+        } else {
+            sim.step_torques(&m);
+        }
+        out.push((hw, t));
+    }
+    out
+}
+
+#[test]
+fn two_simulators_from_the_same_config_are_bit_identical() {
+    let mut cfg = LaunchConfig::default();
+    cfg.terrain.kind = TerrainKind::Type1;
+    let a = trace(&cfg, 150);
+    let b = trace(&cfg, 150);
+    for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+        assert!(x == y, "tick {k} differs");
+    }
+    // Another noise seed changes the sensors but not the physics.
+    cfg.stack.seed = 99;
+    let c = trace(&cfg, 150);
+    assert!(
+        a.iter().zip(&c).all(|(x, y)| x.1 == y.1),
+        "truth depends on the noise seed"
+    );
+    assert!(
+        a.iter().zip(&c).any(|(x, y)| x.0 != y.0),
+        "noise ignores the seed"
+    );
+}

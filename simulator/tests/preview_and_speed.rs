@@ -1,0 +1,78 @@
+//! Terrain previews are PNG files of the expected shape; the speed measurement runs.
+
+use rover_config::{LaunchConfig, TerrainKind};
+
+fn png_size(path: &std::path::Path) -> (u32, u32) {
+    let bytes = std::fs::read(path).unwrap();
+    assert_eq!(
+        &bytes[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "{} is not a PNG",
+        path.display()
+    );
+    let be = |o: usize| u32::from_be_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
+    (be(16), be(20))
+}
+
+#[test]
+fn every_terrain_kind_has_a_preview() {
+    let dir = std::env::temp_dir().join(format!("simulator-preview-{}", std::process::id()));
+    let profile = dir.join("p.csv");
+    let heightmap = dir.join("h.csv");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(&profile, "x,z\n-1,0\n1,0\n1.5,0.1\n4,0.1\n").unwrap();
+    let mut hm = String::new();
+    for r in 0..40 {
+        let row: Vec<String> = (0..120)
+            .map(|c| {
+                format!(
+                    "{:.3}",
+                    0.05 * ((r as f64 * 0.3).sin() + (c as f64 * 0.2).cos())
+                )
+            })
+            .collect();
+        hm.push_str(&row.join(","));
+        hm.push('\n');
+    }
+    std::fs::write(&heightmap, hm).unwrap();
+    for (kind, profile_view) in [
+        (TerrainKind::Flat, true),
+        (TerrainKind::Slope, true),
+        (TerrainKind::Type1, true),
+        (TerrainKind::Type2, false),
+        (TerrainKind::Profile, true),
+        (TerrainKind::Heightmap, false),
+    ] {
+        let mut cfg = LaunchConfig::default();
+        cfg.terrain.kind = kind;
+        cfg.terrain.slope_deg = 10.0;
+        cfg.terrain.spacing_m = 0.05;
+        cfg.terrain.file = match kind {
+            TerrainKind::Profile => profile.display().to_string(),
+            _ => heightmap.display().to_string(),
+        };
+        let out = dir.join(format!("{kind:?}.png"));
+        let info = simulator::preview(&cfg, &out).unwrap();
+        assert_eq!(info.profile, profile_view, "{kind:?}");
+        assert_eq!(png_size(&out), (info.width, info.height));
+        assert!(info.width >= 1000 && info.height >= 50);
+    }
+    // A preview that cannot be written is an error naming the file.
+    let cfg = LaunchConfig::default();
+    let e = simulator::preview(&cfg, std::path::Path::new("/proc/no/such/dir/x.png")).unwrap_err();
+    assert!(e.to_string().contains("/proc/no/such/dir/x.png"), "{e}");
+}
+
+#[test]
+fn the_speed_measurement_reports_consistent_numbers() {
+    let cfg = LaunchConfig::default();
+    let r = simulator::perf::measure_speed(&cfg, 1.0).unwrap();
+    assert_eq!(r.physics_steps, 1000);
+    assert!((r.sim_s - 1.0).abs() < 1e-9);
+    assert!(r.steps_per_s > 0.0 && r.us_per_step > 0.0);
+    assert!((r.steps_per_s * r.us_per_step - 1e6).abs() < 1.0);
+    eprintln!(
+        "flat: {:.1} µs per physics step, {:.1}× real time",
+        r.us_per_step, r.real_time_factor
+    );
+}
