@@ -1,1 +1,54 @@
-//! controller
+//! Wheel controllers: the paper's torque control (section V, Fig. 5) and the speed-control
+//! baseline (per-wheel speed PIDs, optionally with a reconstruction of FIDO's wheel velocity
+//! synchronisation).
+//!
+//! A pure library: no IPC, no clock. The process wrapper calls [`Controller::update`] once per
+//! tick with the latest state and optimiser sample (and, for the speed modes, feeds each
+//! `rover/sensors` sample to [`Controller::observe_sensors`] first).
+//!
+//! ```
+//! # let cfg = rover_config::LaunchConfig::default();
+//! # let state = estimator_free_state();
+//! # fn estimator_free_state() -> shm_types::State {
+//! #     shm_types::State { header: Default::default(), contact_angle_rad: [0.0; 6],
+//! #         contact_source: [shm_types::ContactSource::Nominal; 6], bogie_rad: [0.0; 2],
+//! #         fork_rad: 0.0, roll_rad: 0.0, pitch_rad: 0.0, speed_mps: 0.0,
+//! #         valid: shm_types::sensor_valid::ALL, rejected_wheels: 0 }
+//! # }
+//! let mut ctl = controller::Controller::new(&cfg);
+//! let mut cmd = controller::blank_cmd();
+//! ctl.update(&state, None, 0, cfg.stack.control_dt(), &mut cmd);
+//! // no optimiser sample yet: equal distribution, flagged
+//! assert_eq!(cmd.status, shm_types::CommandStatus::Degraded);
+//! ```
+//!
+//! Torque mode: `Mc = PID(Vd − Vr)` ([`VelocityPid`]), `Mw_i = (N_i/N_m)·Mc` ([`distribute`],
+//! equation (7)), command `Mo + Mw` saturated at `rover.torque_max_nm` and slew-limited at
+//! `controller.slew_nm_per_s`. Without a fresh, usable optimiser sample (older than
+//! `controller.stale_ticks`, or `Degenerate`/`BadInput`): `Mo = 0`, Mc split equally, status
+//! `Degraded`. Without a valid state: no correction, status `NoState`. A wheel whose tactile
+//! array reads nothing ([`airborne_wheels`]) gets no torque; its share of Mc goes to the others.
+//!
+//! Freshness everywhere ([`is_fresh`]): a sample of tick t is fresh at tick now when
+//! `t ≤ now` and `now − t < max_age`.
+
+mod controller;
+mod distribute;
+mod pid;
+mod sync;
+
+pub use controller::{Controller, airborne_wheels, blank_cmd, is_fresh};
+pub use distribute::{distribute, normals_usable};
+pub use pid::{PidTerms, VelocityPid};
+pub use sync::{SyncOutput, SyncParams, VelocitySync};
+
+/// The median of a non-empty slice (sorted in place).
+pub fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}

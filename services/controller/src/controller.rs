@@ -1,0 +1,689 @@
+//! The per-tick controller: the paper's torque control (Fig. 5) or the speed-control baseline.
+
+use crate::distribute::{distribute, normals_usable};
+use crate::pid::VelocityPid;
+use crate::sync::{SyncParams, VelocitySync};
+use rover_config::{ControllerMode, LaunchConfig};
+use shm_types::{
+    CommandStatus, ContactSource, ControlMode, Header, SolveStatus, State, Torques, WHEELS, Wheel,
+    WheelCmd, sensor_valid,
+};
+
+/// Whether a sample of tick `sample` is fresh at tick `now`: not from the future and less than
+/// `max_age` ticks old (`max_age` = 1: only the current tick's sample is fresh).
+pub fn is_fresh(sample: u64, now: u64, max_age: u64) -> bool {
+    sample <= now && now - sample < max_age.max(1)
+}
+
+/// Bit i set: wheel i touched nothing this tick (its contact angle is held while its tactile
+/// array is valid).
+pub fn airborne_wheels(state: &State) -> u32 {
+    (0..WHEELS)
+        .filter(|&i| {
+            state.contact_source[i] == ContactSource::Held
+                && state.valid & sensor_valid::tactile(i) != 0
+        })
+        .fold(0, |m, i| m | 1 << i)
+}
+
+/// A [`WheelCmd`] with zero torques.
+pub fn blank_cmd() -> WheelCmd {
+    WheelCmd {
+        header: Header::default(),
+        mode: ControlMode::Torque,
+        status: CommandStatus::NoState,
+        torque_nm: [0.0; WHEELS],
+        optimal_nm: [0.0; WHEELS],
+        correction_nm: [0.0; WHEELS],
+        mc_nm: 0.0,
+        speed_error_mps: 0.0,
+        wheel_setpoint_rad_s: [0.0; WHEELS],
+        sync_flags: 0,
+        reserved2: 0,
+    }
+}
+
+/// Wheel rates the speed modes need (from `rover/sensors`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct WheelRates {
+    tick: u64,
+    origin_ns: u64,
+    rate: [Option<f64>; WHEELS],
+}
+
+/// The wheel controller. One per controller process; call [`update`](Self::update) once per tick.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    mode: ControllerMode,
+    vd: f64,
+    radius: f64,
+    torque_max: f64,
+    slew: f64,
+    stale_ticks: u64,
+    nominal_dt: f64,
+    velocity: VelocityPid,
+    wheels: [VelocityPid; WHEELS],
+    sync: VelocitySync,
+    rates: Option<WheelRates>,
+    prev: [f64; WHEELS],
+}
+
+fn finite_or(x: f64, d: f64) -> f64 {
+    if x.is_finite() { x } else { d }
+}
+
+impl Controller {
+    /// A controller for the launch file's `[controller]` mode and gains and `[rover]` limits.
+    pub fn new(cfg: &LaunchConfig) -> Self {
+        let c = &cfg.controller;
+        let wheel = VelocityPid::new(c.wheel_kp, c.wheel_ki, c.wheel_kd);
+        Self {
+            mode: c.mode,
+            vd: finite_or(c.speed_mps, 0.0),
+            radius: finite_or(cfg.rover.wheel_radius(), 0.075).max(1e-3),
+            torque_max: finite_or(cfg.rover.torque_max_nm, 0.0).max(0.0),
+            slew: finite_or(c.slew_nm_per_s, 0.0).max(0.0),
+            stale_ticks: c.stale_ticks.max(1),
+            nominal_dt: finite_or(cfg.stack.control_dt(), 0.01).max(1e-6),
+            velocity: VelocityPid::new(c.kp, c.ki, c.kd),
+            wheels: std::array::from_fn(|_| wheel.clone()),
+            sync: VelocitySync::new(SyncParams::from_config(c)),
+            rates: None,
+            prev: [0.0; WHEELS],
+        }
+    }
+
+    /// The mode this controller runs.
+    pub fn mode(&self) -> ControllerMode {
+        self.mode
+    }
+
+    /// The velocity loop (torque mode), e.g. to read its integral: the rolling-resistance
+    /// estimate.
+    pub fn velocity_pid(&self) -> &VelocityPid {
+        &self.velocity
+    }
+
+    /// Gives the speed modes the wheel rates of the sensor sample of `tick` (rad/s); `valid`
+    /// holds [`sensor_valid`] bits (only the encoder bits are read). Call before
+    /// [`update`](Self::update) whenever a sensor sample arrives; torque mode ignores them.
+    pub fn set_wheel_rates(
+        &mut self,
+        tick: u64,
+        origin_ns: u64,
+        rates: &[f64; WHEELS],
+        valid: u32,
+    ) {
+        let rate = std::array::from_fn(|i| {
+            Some(rates[i]).filter(|r| r.is_finite() && valid & sensor_valid::encoder(i) != 0)
+        });
+        self.rates = Some(WheelRates {
+            tick,
+            origin_ns,
+            rate,
+        });
+    }
+
+    /// [`set_wheel_rates`](Self::set_wheel_rates) from a `rover/sensors` sample.
+    pub fn observe_sensors(&mut self, s: &shm_types::Sensors) {
+        self.set_wheel_rates(
+            s.header.tick,
+            s.header.origin_ns,
+            &s.wheel_rate_rad_s,
+            s.valid,
+        );
+    }
+
+    /// One control tick: `state` (the latest `rover/state`), `torques` (the latest
+    /// `rover/torques`, if any), the current `tick` and `dt` (s since the previous update; a
+    /// bad value falls back to the control period). Writes every field of `out`; the header's
+    /// tick is `tick`, its origin the input's, and the wrapper then sets `stamp_ns` and
+    /// `incarnation`.
+    pub fn update(
+        &mut self,
+        state: &State,
+        torques: Option<&Torques>,
+        tick: u64,
+        dt: f64,
+        out: &mut WheelCmd,
+    ) {
+        let dt = if dt.is_finite() && dt > 0.0 {
+            dt
+        } else {
+            self.nominal_dt
+        };
+        let state_ok = is_fresh(state.header.tick, tick, self.stale_ticks)
+            && state.speed_mps.is_finite()
+            && (0..WHEELS).any(|i| state.valid & sensor_valid::encoder(i) != 0);
+        *out = blank_cmd();
+        out.header = Header {
+            tick,
+            stamp_ns: state.header.stamp_ns,
+            origin_ns: state.header.origin_ns,
+            incarnation: state.header.incarnation,
+        };
+        out.speed_error_mps = if state_ok {
+            self.vd - state.speed_mps
+        } else {
+            0.0
+        };
+        out.wheel_setpoint_rad_s = [self.vd / self.radius; WHEELS];
+        let target = match self.mode {
+            ControllerMode::Torque => {
+                out.mode = ControlMode::Torque;
+                self.torque_mode(state, state_ok, torques, tick, dt, out)
+            }
+            ControllerMode::Speed | ControllerMode::SpeedSync => {
+                let sync = self.mode == ControllerMode::SpeedSync;
+                out.mode = if sync {
+                    ControlMode::SpeedSync
+                } else {
+                    ControlMode::Speed
+                };
+                self.speed_mode(sync, tick, dt, out)
+            }
+        };
+        let step = self.slew * dt;
+        for w in Wheel::ALL {
+            let i = w.index();
+            let t = finite_or(target[i], 0.0).clamp(-self.torque_max, self.torque_max);
+            self.prev[i] = t.clamp(self.prev[i] - step, self.prev[i] + step);
+        }
+        out.torque_nm = self.prev;
+    }
+
+    /// Mo + (N_i/N_m)·Mc; returns the unsaturated target torques.
+    fn torque_mode(
+        &mut self,
+        state: &State,
+        state_ok: bool,
+        torques: Option<&Torques>,
+        tick: u64,
+        dt: f64,
+        out: &mut WheelCmd,
+    ) -> [f64; WHEELS] {
+        let usable = torques.filter(|t| {
+            is_fresh(t.header.tick, tick, self.stale_ticks)
+                && !matches!(t.status, SolveStatus::Degenerate | SolveStatus::BadInput)
+                && t.torque_nm.iter().all(|m| m.is_finite())
+        });
+        let (mut mo, mut normals) = match usable {
+            Some(t) => (t.torque_nm, t.normal_n),
+            // Degraded: no quasi-static part, and an equal split of the correction.
+            None => ([0.0; WHEELS], [f64::NAN; WHEELS]),
+        };
+        // A wheel whose tactile array says it touches nothing cannot transmit torque: it gets
+        // none (it would only spin up in the air), and its share of the correction goes to the
+        // wheels on the ground (N_i = 0 in equation (7)).
+        let airborne = airborne_wheels(state);
+        if airborne != 0 {
+            for i in (0..WHEELS).filter(|i| airborne & (1 << i) != 0) {
+                mo[i] = 0.0;
+                normals[i] = 0.0;
+            }
+            if !normals_usable(&normals) {
+                // Equal shares among the wheels on the ground.
+                normals = std::array::from_fn(|i| f64::from(u8::from(airborne & (1 << i) == 0)));
+            }
+        }
+        out.optimal_nm = mo;
+        if !state_ok {
+            self.velocity.forget_measurement();
+            out.status = CommandStatus::NoState;
+            return mo;
+        }
+        out.status = if usable.is_some() {
+            CommandStatus::Normal
+        } else {
+            CommandStatus::Degraded
+        };
+        // The mean wheel command is mean(Mo) + Mc (the shares of eq. 7 average to 1): beyond
+        // these limits even the average wheel would be saturated.
+        let mean_mo = mo.iter().sum::<f64>() / WHEELS as f64;
+        let (lo, hi) = (-self.torque_max - mean_mo, self.torque_max - mean_mo);
+        let mc = self
+            .velocity
+            .update(self.vd, Some(state.speed_mps), dt, lo, hi);
+        let mw = if airborne == (1 << WHEELS) - 1 {
+            [0.0; WHEELS]
+        } else {
+            distribute(mc, &normals)
+        };
+        out.mc_nm = mc;
+        out.correction_nm = mw;
+        std::array::from_fn(|i| mo[i] + mw[i])
+    }
+
+    /// Per-wheel speed PIDs to (Vd + δ_i)/R, δ from the synchronisation layer in `speed-sync`.
+    fn speed_mode(&mut self, sync: bool, tick: u64, dt: f64, out: &mut WheelCmd) -> [f64; WHEELS] {
+        let rates = self
+            .rates
+            .filter(|r| is_fresh(r.tick, tick, self.stale_ticks));
+        let Some(rates) = rates.filter(|r| r.rate.iter().any(|x| x.is_some())) else {
+            for p in &mut self.wheels {
+                p.forget_measurement();
+            }
+            out.status = CommandStatus::NoState;
+            return [0.0; WHEELS];
+        };
+        if out.header.origin_ns == 0 {
+            out.header.origin_ns = rates.origin_ns;
+        }
+        out.status = CommandStatus::Normal;
+        let correction = if sync {
+            let speeds = rates.rate.map(|r| r.map(|w| w * self.radius));
+            let s = self.sync.update(&speeds, self.vd);
+            out.sync_flags = s.flags;
+            s.correction_mps
+        } else {
+            [0.0; WHEELS]
+        };
+        let mut target = [0.0; WHEELS];
+        for w in Wheel::ALL {
+            let i = w.index();
+            let sp = (self.vd + correction[i]) / self.radius;
+            out.wheel_setpoint_rad_s[i] = sp;
+            let t = self.wheels[i].update(sp, rates.rate[i], dt, -self.torque_max, self.torque_max);
+            out.correction_nm[i] = t;
+            target[i] = t;
+        }
+        target
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shm_types::Solver;
+
+    fn cfg(mode: ControllerMode) -> LaunchConfig {
+        let mut c = LaunchConfig::default();
+        c.controller.mode = mode;
+        c
+    }
+
+    fn state(tick: u64, speed: f64) -> State {
+        State {
+            header: Header {
+                tick,
+                ..Header::default()
+            },
+            contact_angle_rad: [0.0; WHEELS],
+            contact_source: [ContactSource::Tactile; WHEELS],
+            bogie_rad: [0.0; 2],
+            fork_rad: 0.0,
+            roll_rad: 0.0,
+            pitch_rad: 0.0,
+            speed_mps: speed,
+            valid: sensor_valid::ALL,
+            rejected_wheels: 0,
+        }
+    }
+
+    fn torques(tick: u64, mo: [f64; WHEELS], normals: [f64; WHEELS]) -> Torques {
+        Torques {
+            header: Header {
+                tick,
+                ..Header::default()
+            },
+            solver: Solver::Exact,
+            status: SolveStatus::Optimal,
+            torque_nm: mo,
+            normal_n: normals,
+            traction_n: [0.0; WHEELS],
+            lateral_n: [0.0; 2],
+            mu: 0.3,
+            lower_bound: 0.3,
+            solve_ns: 0,
+            iterations: 1,
+            reserved2: 0,
+        }
+    }
+
+    fn finite(c: &WheelCmd) -> bool {
+        c.torque_nm
+            .iter()
+            .chain(&c.optimal_nm)
+            .chain(&c.correction_nm)
+            .chain(&c.wheel_setpoint_rad_s)
+            .chain([&c.mc_nm, &c.speed_error_mps])
+            .all(|x| x.is_finite())
+    }
+
+    #[test]
+    fn torque_command_reproduces_equation_7_exactly() {
+        let mut c = cfg(ControllerMode::Torque);
+        c.controller.ki = 0.0;
+        c.controller.kd = 0.0;
+        c.controller.kp = 3.0;
+        c.controller.slew_nm_per_s = 1e9;
+        let mut ctl = Controller::new(&c);
+        let mo = [0.2, 0.1, 0.15, 0.12, 0.18, 0.25];
+        let normals = [14.0, 9.5, 11.25, 8.0, 12.5, 17.0];
+        let mut out = blank_cmd();
+        ctl.update(
+            &state(5, 0.06),
+            Some(&torques(5, mo, normals)),
+            5,
+            0.01,
+            &mut out,
+        );
+        let mc = 3.0 * (0.1 - 0.06);
+        assert_eq!(out.mc_nm, mc);
+        assert_eq!(out.status, CommandStatus::Normal);
+        let n_m = normals.iter().sum::<f64>() / 6.0;
+        for i in 0..WHEELS {
+            assert_eq!(out.correction_nm[i], normals[i] / n_m * mc);
+            assert_eq!(out.optimal_nm[i], mo[i]);
+            assert_eq!(out.torque_nm[i], mo[i] + normals[i] / n_m * mc);
+        }
+        assert_eq!(out.mode, ControlMode::Torque);
+        assert_eq!(out.header.tick, 5);
+        assert!((out.speed_error_mps - 0.04).abs() < 1e-15);
+    }
+
+    #[test]
+    fn saturation_and_slew() {
+        let c = cfg(ControllerMode::Torque);
+        let tmax = c.rover.torque_max_nm;
+        let step = c.controller.slew_nm_per_s * 0.01;
+        let mut ctl = Controller::new(&c);
+        let mut out = blank_cmd();
+        let mo = [2.4, 2.4, 0.0, 0.0, -2.4, 0.0];
+        let normals = [10.0; WHEELS];
+        let mut prev = [0.0; WHEELS];
+        for k in 0..400 {
+            ctl.update(
+                &state(k, 0.0),
+                Some(&torques(k, mo, normals)),
+                k,
+                0.01,
+                &mut out,
+            );
+            for (t, p) in out.torque_nm.iter().zip(prev) {
+                assert!(t.abs() <= tmax);
+                assert!((t - p).abs() <= step + 1e-12);
+            }
+            prev = out.torque_nm;
+        }
+        // Standing still with Vd = 0.1: the loop pushes, wheels 0 and 1 saturate.
+        assert_eq!(out.torque_nm[0], tmax);
+        assert_eq!(out.torque_nm[1], tmax);
+        // The velocity loop's integral is bounded by the average wheel's saturation.
+        let mean_mo = mo.iter().sum::<f64>() / 6.0;
+        assert!(ctl.velocity_pid().integral() <= tmax - mean_mo + 1e-12);
+    }
+
+    #[test]
+    fn anti_windup_in_the_velocity_loop_recovers_quickly() {
+        let c = cfg(ControllerMode::Torque);
+        let mut ctl = Controller::new(&c);
+        let mut out = blank_cmd();
+        let normals = [10.0; WHEELS];
+        // Blocked for 10 s: the loop saturates.
+        for k in 0..1000 {
+            ctl.update(
+                &state(k, 0.0),
+                Some(&torques(k, [0.0; 6], normals)),
+                k,
+                0.01,
+                &mut out,
+            );
+        }
+        assert!(ctl.velocity_pid().integral() <= c.rover.torque_max_nm);
+        // Released and overshooting: the correction falls at once instead of unwinding for
+        // seconds.
+        ctl.update(
+            &state(1000, 0.2),
+            Some(&torques(1000, [0.0; 6], normals)),
+            1000,
+            0.01,
+            &mut out,
+        );
+        assert!(out.mc_nm < c.rover.torque_max_nm - 0.2);
+    }
+
+    #[test]
+    fn stale_or_unusable_optimiser_degrades_to_equal_distribution() {
+        let mut c = cfg(ControllerMode::Torque);
+        c.controller.slew_nm_per_s = 1e9;
+        let stale = c.controller.stale_ticks;
+        let mo = [0.3; WHEELS];
+        let normals = [20.0, 5.0, 5.0, 5.0, 5.0, 20.0];
+        let mut out = blank_cmd();
+        let cases: Vec<(Option<Torques>, bool)> = vec![
+            (Some(torques(10, mo, normals)), false),
+            (Some(torques(10 - (stale - 1), mo, normals)), false),
+            (Some(torques(10 - stale, mo, normals)), true),
+            (Some(torques(11, mo, normals)), true), // from the future
+            (None, true),
+            (
+                Some(Torques {
+                    status: SolveStatus::Degenerate,
+                    ..torques(10, mo, normals)
+                }),
+                true,
+            ),
+            (
+                Some(Torques {
+                    status: SolveStatus::BadInput,
+                    ..torques(10, mo, normals)
+                }),
+                true,
+            ),
+            (
+                Some(torques(10, [f64::NAN, 0.3, 0.3, 0.3, 0.3, 0.3], normals)),
+                true,
+            ),
+        ];
+        for (t, degraded) in cases {
+            let mut ctl = Controller::new(&c);
+            ctl.update(&state(10, 0.05), t.as_ref(), 10, 0.01, &mut out);
+            if degraded {
+                assert_eq!(out.status, CommandStatus::Degraded, "{t:?}");
+                assert_eq!(out.optimal_nm, [0.0; WHEELS]);
+                assert_eq!(out.correction_nm, [out.mc_nm; WHEELS]);
+                assert_eq!(out.torque_nm, [out.mc_nm; WHEELS]);
+            } else {
+                assert_eq!(out.status, CommandStatus::Normal);
+                assert_eq!(out.optimal_nm, mo);
+                assert!(out.correction_nm[0] > out.correction_nm[1]);
+            }
+            assert!(out.mc_nm > 0.0);
+        }
+        // Infeasible answers are still used; their negative normals split the correction equally.
+        let mut ctl = Controller::new(&c);
+        let t = Torques {
+            status: SolveStatus::Infeasible,
+            ..torques(10, mo, [-1.0, 5.0, 5.0, 5.0, 5.0, 5.0])
+        };
+        ctl.update(&state(10, 0.05), Some(&t), 10, 0.01, &mut out);
+        assert_eq!(out.status, CommandStatus::Normal);
+        assert_eq!(out.correction_nm, [out.mc_nm; WHEELS]);
+    }
+
+    #[test]
+    fn airborne_wheels_get_no_torque() {
+        let mut c = cfg(ControllerMode::Torque);
+        c.controller.slew_nm_per_s = 1e9;
+        let mo = [0.3; WHEELS];
+        let normals = [20.0, 10.0, 10.0, 10.0, 10.0, 20.0];
+        let lf = Wheel::LeftFront.index();
+        let mut s = state(10, 0.05);
+        s.contact_source[lf] = ContactSource::Held;
+        let mut out = blank_cmd();
+        for t in [Some(torques(10, mo, normals)), None] {
+            let mut ctl = Controller::new(&c);
+            ctl.update(&s, t.as_ref(), 10, 0.01, &mut out);
+            assert_eq!(out.torque_nm[lf], 0.0);
+            assert_eq!(out.optimal_nm[lf], 0.0);
+            let total: f64 = out.correction_nm.iter().sum();
+            assert!(
+                (total - 6.0 * out.mc_nm).abs() < 1e-12,
+                "the correction is kept whole"
+            );
+        }
+        // The optimiser's normals leave nothing for the wheels on the ground: equal shares
+        // among them, still none for the airborne wheel.
+        let mut ctl = Controller::new(&c);
+        let only_lf = std::array::from_fn(|i| if i == lf { 30.0 } else { 0.0 });
+        ctl.update(&s, Some(&torques(10, mo, only_lf)), 10, 0.01, &mut out);
+        assert_eq!(out.torque_nm[lf], 0.0);
+        assert!(out.correction_nm[Wheel::Front.index()] > out.mc_nm);
+        // Held because the array is invalid: not known to be airborne, driven as usual.
+        s.valid &= !sensor_valid::tactile(lf);
+        let mut ctl = Controller::new(&c);
+        ctl.update(&s, Some(&torques(10, mo, normals)), 10, 0.01, &mut out);
+        assert!(out.torque_nm[lf] > 0.3);
+        // All wheels in the air: nothing to drive.
+        let mut s = state(10, 0.05);
+        s.contact_source = [ContactSource::Held; WHEELS];
+        let mut ctl = Controller::new(&c);
+        ctl.update(&s, Some(&torques(10, mo, normals)), 10, 0.01, &mut out);
+        assert_eq!(out.torque_nm, [0.0; WHEELS]);
+    }
+
+    #[test]
+    fn invalid_state_gives_no_correction() {
+        let mut c = cfg(ControllerMode::Torque);
+        c.controller.slew_nm_per_s = 1e9;
+        let mo = [0.3; WHEELS];
+        let mut out = blank_cmd();
+        for s in [
+            state(10, f64::NAN),
+            state(3, 0.05), // stale
+            State {
+                valid: sensor_valid::ALL & !0x3f,
+                ..state(10, 0.05)
+            },
+        ] {
+            let mut ctl = Controller::new(&c);
+            ctl.update(
+                &s,
+                Some(&torques(10, mo, [10.0; WHEELS])),
+                10,
+                0.01,
+                &mut out,
+            );
+            assert_eq!(out.status, CommandStatus::NoState);
+            assert_eq!(out.mc_nm, 0.0);
+            assert_eq!(out.correction_nm, [0.0; WHEELS]);
+            assert_eq!(out.torque_nm, mo);
+            assert_eq!(out.speed_error_mps, 0.0);
+        }
+    }
+
+    #[test]
+    fn speed_mode_drives_each_wheel_to_the_nominal_rate() {
+        let c = cfg(ControllerMode::Speed);
+        let r = c.rover.wheel_radius();
+        let mut ctl = Controller::new(&c);
+        let mut out = blank_cmd();
+        // No wheel rates yet: no command.
+        ctl.update(&state(0, 0.0), None, 0, 0.01, &mut out);
+        assert_eq!(out.status, CommandStatus::NoState);
+        assert_eq!(out.torque_nm, [0.0; WHEELS]);
+        let mut rates = [0.1 / r; WHEELS];
+        rates[Wheel::LeftFront.index()] = 0.05 / r; // slow: more torque
+        rates[Wheel::Rear.index()] = 0.15 / r; // fast: less
+        for k in 1..50 {
+            ctl.set_wheel_rates(k, 0, &rates, sensor_valid::ALL);
+            ctl.update(&state(k, 0.1), None, k, 0.01, &mut out);
+        }
+        assert_eq!(out.status, CommandStatus::Normal);
+        assert_eq!(out.mode, ControlMode::Speed);
+        assert_eq!(out.wheel_setpoint_rad_s, [0.1 / r; WHEELS]);
+        assert!(out.torque_nm[Wheel::LeftFront.index()] > out.torque_nm[Wheel::Front.index()]);
+        assert!(out.torque_nm[Wheel::Rear.index()] < 0.0);
+        assert_eq!(out.sync_flags, 0);
+        // Same saturation as the torque controller.
+        assert!(
+            out.torque_nm
+                .iter()
+                .all(|t| t.abs() <= c.rover.torque_max_nm)
+        );
+    }
+
+    #[test]
+    fn speed_sync_flags_a_spinning_wheel_and_brings_it_to_the_consensus() {
+        let c = cfg(ControllerMode::SpeedSync);
+        let r = c.rover.wheel_radius();
+        let mut ctl = Controller::new(&c);
+        let mut out = blank_cmd();
+        // The rover is held back at 0.08 m/s while one wheel spins.
+        let mut rates = [0.08 / r; WHEELS];
+        let spin = Wheel::RightFront.index();
+        rates[spin] = 0.3 / r;
+        for k in 0..60 {
+            ctl.set_wheel_rates(k, 0, &rates, sensor_valid::ALL);
+            ctl.update(&state(k, 0.08), None, k, 0.01, &mut out);
+        }
+        assert_eq!(out.mode, ControlMode::SpeedSync);
+        assert_eq!(out.sync_flags, 1 << spin);
+        let nominal = 0.1 / r;
+        assert!((out.wheel_setpoint_rad_s[spin] - 0.08 / r).abs() < 1e-3);
+        for i in (0..WHEELS).filter(|&i| i != spin) {
+            assert_eq!(out.wheel_setpoint_rad_s[i], nominal);
+        }
+        // It regains grip: the flag clears and the set-point returns to nominal.
+        rates[spin] = 0.08 / r;
+        for k in 60..300 {
+            ctl.set_wheel_rates(k, 0, &rates, sensor_valid::ALL);
+            ctl.update(&state(k, 0.08), None, k, 0.01, &mut out);
+        }
+        assert_eq!(out.sync_flags, 0);
+        assert!((out.wheel_setpoint_rad_s[spin] - nominal).abs() < 1e-6);
+    }
+
+    #[test]
+    fn stale_wheel_rates_stop_the_speed_modes() {
+        let c = cfg(ControllerMode::Speed);
+        let mut ctl = Controller::new(&c);
+        let mut out = blank_cmd();
+        ctl.set_wheel_rates(0, 0, &[0.0; WHEELS], sensor_valid::ALL);
+        ctl.update(&state(0, 0.0), None, 0, 0.01, &mut out);
+        assert_eq!(out.status, CommandStatus::Normal);
+        ctl.update(&state(10, 0.0), None, 10, 0.01, &mut out);
+        assert_eq!(out.status, CommandStatus::NoState);
+        // Encoders invalid: the same.
+        ctl.set_wheel_rates(11, 0, &[0.0; WHEELS], 0);
+        ctl.update(&state(11, 0.0), None, 11, 0.01, &mut out);
+        assert_eq!(out.status, CommandStatus::NoState);
+    }
+
+    #[test]
+    fn nan_in_any_input_never_reaches_the_command() {
+        let bad = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+        for mode in [
+            ControllerMode::Torque,
+            ControllerMode::Speed,
+            ControllerMode::SpeedSync,
+        ] {
+            let mut ctl = Controller::new(&cfg(mode));
+            let mut out = blank_cmd();
+            for k in 0..60u64 {
+                let b = bad[k as usize % 3];
+                let mut s = state(k, 0.08);
+                let mut t = torques(k, [0.2; WHEELS], [10.0; WHEELS]);
+                let mut rates = [1.3; WHEELS];
+                let mut dt = 0.01;
+                match k % 6 {
+                    0 => s.speed_mps = b,
+                    1 => t.torque_nm[k as usize % WHEELS] = b,
+                    2 => t.normal_n[k as usize % WHEELS] = b,
+                    3 => rates[k as usize % WHEELS] = b,
+                    4 => dt = b,
+                    _ => {
+                        s.speed_mps = b;
+                        t.torque_nm = [b; WHEELS];
+                        t.normal_n = [b; WHEELS];
+                        rates = [b; WHEELS];
+                    }
+                }
+                ctl.set_wheel_rates(k, 0, &rates, sensor_valid::ALL);
+                ctl.update(&s, Some(&t), k, dt, &mut out);
+                assert!(finite(&out), "{mode:?} tick {k}: {out:?}");
+            }
+        }
+    }
+}
