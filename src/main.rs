@@ -27,6 +27,8 @@ enum Command {
     Run(proc::RunCmd),
     /// Run the same scenario once per controller mode and compare slip side by side.
     Compare(cmd::compare::CompareArgs),
+    /// Render the configured terrain to a PNG (`--preview PATH.png`).
+    Terrain(cmd::terrain::TerrainArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -45,6 +47,7 @@ fn main() -> std::process::ExitCode {
         Command::Launch(c) => launcher::run(&c),
         Command::Run(c) => proc::run(&c),
         Command::Compare(c) => cmd::compare::run(&c),
+        Command::Terrain(c) => cmd::terrain::run(&c),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -229,8 +229,11 @@ pub struct Rover {
     pub fork_link_mass_kg: f64,
     /// Mass of each bogie link (as above).
     pub bogie_link_mass_kg: f64,
-    /// Motor saturation torque at the wheel (after gearing).
+    /// Motor saturation (stall) torque at the wheel (after gearing).
     pub torque_max_nm: f64,
+    /// Motor no-load speed at the wheel (rad/s): available driving torque falls linearly to zero
+    /// at this speed (DC motor curve, in the simulator); 0 = no curve.
+    pub motor_no_load_speed_rad_s: f64,
     /// Smallest normal force a wheel may be asked to carry.
     pub normal_min_n: f64,
     /// Steering angle of the front and rear wheels held by the servos.
@@ -261,6 +264,7 @@ impl Default for Rover {
             fork_link_mass_kg: 0.3,
             bogie_link_mass_kg: 0.4,
             torque_max_nm: 2.5,
+            motor_no_load_speed_rad_s: 12.0,
             normal_min_n: 0.5,
             steering_deg: 0.0,
         }
@@ -547,7 +551,7 @@ impl Default for MotorDriver {
             deadline_periods: 2,
             slew_nm_per_s: 100.0,
             rearm_ticks: 3,
-            brake_gain: 5.0,
+            brake_gain: 1.0,
         }
     }
 }
@@ -801,6 +805,12 @@ impl LaunchConfig {
         range("rover.fork_link_mass_kg", r.fork_link_mass_kg, 0.0, 100.0)?;
         range("rover.bogie_link_mass_kg", r.bogie_link_mass_kg, 0.0, 100.0)?;
         positive("rover.torque_max_nm", r.torque_max_nm)?;
+        range(
+            "rover.motor_no_load_speed_rad_s",
+            r.motor_no_load_speed_rad_s,
+            0.0,
+            1.0e4,
+        )?;
         positive("rover.normal_min_n", r.normal_min_n)?;
         range("rover.steering_deg", r.steering_deg, -45.0, 45.0)?;
 

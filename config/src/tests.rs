@@ -113,5 +113,8 @@ fn the_documented_launch_file_states_the_defaults() {
     let defaults = LaunchConfig::default();
     assert_eq!(cfg.process_table().len(), defaults.process_table().len());
     cfg.processes.clear();
-    assert_eq!(cfg, defaults, "launch.toml and the built-in defaults disagree");
+    assert_eq!(
+        cfg, defaults,
+        "launch.toml and the built-in defaults disagree"
+    );
 }

@@ -383,4 +383,6 @@ macro_rules! has_header {
         }
     )*};
 }
-has_header!(HwSensors, Sensors, State, Torques, WheelCmd, HwMotors, SimTruth);
+has_header!(
+    HwSensors, Sensors, State, Torques, WheelCmd, HwMotors, SimTruth
+);

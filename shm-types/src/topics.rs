@@ -28,7 +28,7 @@ pub const HW_MOTORS: Topic = Topic {
 pub const SENSORS: Topic = Topic {
     name: "rover/sensors",
     publisher: "sensor",
-    subscribers: &["estimator"],
+    subscribers: &["estimator", "controller"],
 };
 /// State vector and speed estimate.
 pub const STATE: Topic = Topic {

@@ -94,6 +94,8 @@ struct Params {
     substeps: usize,
     control_dt: f64,
     torque_max: f64,
+    /// Motor no-load speed (rad/s, 0 = no torque–speed curve).
+    no_load_speed: f64,
     rolling: f64,
     brake_gain: f64,
     safe_state: SafeState,
@@ -224,6 +226,7 @@ impl Simulator {
             substeps,
             control_dt,
             torque_max: r.torque_max_nm,
+            no_load_speed: r.motor_no_load_speed_rad_s,
             rolling: cfg.terrain.rolling_resistance,
             brake_gain: cfg.motor_driver.brake_gain,
             safe_state: cfg.motor_driver.safe_state,
@@ -453,7 +456,9 @@ impl Simulator {
             let w_abs = self.angvel(self.h.wheels[i]).dot(a);
             let w_rel = w_abs - self.angvel(c).dot(a);
             let m = match drive {
-                Drive::Torque(t) => t[i],
+                Drive::Torque(t) => {
+                    dc_motor_limit(t[i], w_rel, self.p.torque_max, self.p.no_load_speed)
+                }
                 Drive::Watchdog(SafeState::ZeroTorque) => 0.0,
                 // The brake is the joint's implicit velocity motor; report its torque.
                 Drive::Watchdog(SafeState::Brake) => {
@@ -737,4 +742,34 @@ fn fit_plane(p: &[DVec3], h: &[f64]) -> (f64, f64) {
         return (0.0, 0.0);
     }
     ((syy * sxh - sxy * syh) / det, (sxx * syh - sxy * sxh) / det)
+}
+
+/// The DC motor's torque–speed curve: driving torque falls linearly from the stall torque
+/// `max` at rest to zero at the no-load speed `w0`; braking (torque against the motion) keeps
+/// the full `max`. `w0 = 0` disables the curve.
+fn dc_motor_limit(torque: f64, w: f64, max: f64, w0: f64) -> f64 {
+    if w0 <= 0.0 {
+        return torque;
+    }
+    let hi = max * (1.0 - w / w0).clamp(0.0, 1.0);
+    let lo = -max * (1.0 + w / w0).clamp(0.0, 1.0);
+    torque.clamp(lo, hi)
+}
+
+#[cfg(test)]
+mod motor_curve_tests {
+    use super::dc_motor_limit;
+
+    #[test]
+    fn driving_torque_falls_to_zero_at_no_load_speed() {
+        assert_eq!(dc_motor_limit(2.5, 0.0, 2.5, 12.0), 2.5);
+        assert!((dc_motor_limit(2.5, 6.0, 2.5, 12.0) - 1.25).abs() < 1e-12);
+        assert_eq!(dc_motor_limit(2.5, 12.0, 2.5, 12.0), 0.0);
+        assert_eq!(dc_motor_limit(2.5, 20.0, 2.5, 12.0), 0.0);
+        // Braking against the motion keeps the full torque.
+        assert_eq!(dc_motor_limit(-2.5, 6.0, 2.5, 12.0), -2.5);
+        assert!((dc_motor_limit(-2.5, -6.0, 2.5, 12.0) + 1.25).abs() < 1e-12);
+        // Off.
+        assert_eq!(dc_motor_limit(2.0, 100.0, 2.5, 0.0), 2.0);
+    }
 }

@@ -2,3 +2,4 @@
 
 pub mod common;
 pub mod compare;
+pub mod terrain;

@@ -5,13 +5,15 @@ use super::Ctx;
 use anyhow::Result;
 use controller::Controller;
 use rover_runtime::{Wake, terminating};
-use shm_types::{STATE, State, TORQUES, Torques, WHEEL_CMD, WheelCmd};
+use shm_types::{SENSORS, STATE, Sensors, State, TORQUES, Torques, WHEEL_CMD, WheelCmd};
 use std::time::Duration;
 
 pub fn main(ctx: &Ctx) -> Result<()> {
     let mut ctl = Controller::new(&ctx.cfg);
     let mut state_in = ctx.rt.input::<State>(&STATE)?;
     let mut torques_in = ctx.rt.input::<Torques>(&TORQUES)?;
+    // Wheel rates for the speed modes' per-wheel loops.
+    let mut sensors_in = ctx.rt.input::<Sensors>(&SENSORS)?;
     let out = ctx.rt.output::<WheelCmd>(&WHEEL_CMD)?;
     let mut cmd = WheelCmd::default();
     let dt = ctx.cfg.stack.control_dt();
@@ -26,6 +28,9 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         }
         let Some(s) = newest else { continue };
         let tick = s.header.tick;
+        while let Some(raw) = sensors_in.take()? {
+            ctl.observe_sensors(&raw);
+        }
         // In lockstep the optimiser's answer for this very tick is worth a bounded wait; in real
         // time the newest one is used and the controller judges its age.
         let torques = if ctx.lockstep() && wants_torques {

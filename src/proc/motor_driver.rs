@@ -4,33 +4,9 @@
 
 use super::Ctx;
 use anyhow::Result;
-use motor_driver::MotorDriver;
+use motor_driver::{EncoderRates, MotorDriver};
 use rover_runtime::{monotonic_ns, terminating};
-use shm_types::{HW_MOTORS, HW_SENSORS, HwMotors, HwSensors, WHEEL_CMD, WHEELS, WheelCmd};
-
-/// Wheel speeds from the last two encoder samples (the amplifiers' own speed measurement).
-struct WheelRates {
-    prev: Option<HwSensors>,
-    rad_per_count: f64,
-    dt: f64,
-    rates: Option<[f64; WHEELS]>,
-}
-
-impl WheelRates {
-    fn update(&mut self, hw: &HwSensors) {
-        if let Some(p) = &self.prev
-            && hw.header.tick > p.header.tick
-        {
-            let dt = self.dt * (hw.header.tick - p.header.tick) as f64;
-            let mut r = [0.0; WHEELS];
-            for (i, ri) in r.iter_mut().enumerate() {
-                *ri = (hw.encoder_counts[i] - p.encoder_counts[i]) as f64 * self.rad_per_count / dt;
-            }
-            self.rates = Some(r);
-        }
-        self.prev = Some(*hw);
-    }
-}
+use shm_types::{HW_MOTORS, HW_SENSORS, HwMotors, HwSensors, WHEEL_CMD, WheelCmd};
 
 pub fn main(ctx: &Ctx) -> Result<()> {
     let mut driver = MotorDriver::new(&ctx.cfg);
@@ -38,12 +14,9 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     let mut hw_in = ctx.rt.input::<HwSensors>(&HW_SENSORS)?;
     let out = ctx.rt.output::<HwMotors>(&HW_MOTORS)?;
     let dt = ctx.cfg.stack.control_dt();
-    let mut rates = WheelRates {
-        prev: None,
-        rad_per_count: std::f64::consts::TAU / ctx.cfg.sensors.encoder_cpr as f64,
-        dt,
-        rates: None,
-    };
+    let mut encoders = EncoderRates::new(ctx.cfg.sensors.encoder_cpr);
+    let mut rates = None;
+    let mut last_hw: Option<HwSensors> = None;
     let mut motors = HwMotors::default();
     let mut last_out: Option<u64> = None;
     let period_ns = ctx.period().as_nanos() as u64;
@@ -56,7 +29,9 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     while !terminating() {
         let got = cmd_in.wait_until(wait, |c| last_out.is_none_or(|t| c.header.tick > t))?;
         while let Some(hw) = hw_in.take()? {
-            rates.update(&hw);
+            let step = last_hw.map_or(1, |p| hw.header.tick.saturating_sub(p.header.tick).max(1));
+            rates = encoders.update(&hw, dt * step as f64);
+            last_hw = Some(hw);
         }
         let (tick, origin) = match (&got, ctx.lockstep()) {
             (Some(c), _) => {
@@ -64,7 +39,7 @@ pub fn main(ctx: &Ctx) -> Result<()> {
                 (c.header.tick, c.header.origin_ns)
             }
             // Lockstep: the simulator waits for the tick it last published.
-            (None, true) => match rates.prev {
+            (None, true) => match last_hw {
                 Some(hw) if last_out.is_none_or(|t| hw.header.tick > t) => {
                     (hw.header.tick, hw.header.stamp_ns)
                 }
@@ -79,7 +54,7 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         if terminating() {
             break;
         }
-        driver.update(got.as_ref(), tick, rates.rates, dt, &mut motors);
+        driver.update(got.as_ref(), tick, rates, dt, &mut motors);
         motors.header = ctx.rt.header(tick, origin);
         out.publish(&motors)?;
         last_out = Some(tick);
