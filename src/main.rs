@@ -29,6 +29,10 @@ enum Command {
     Compare(cmd::compare::CompareArgs),
     /// Render the configured terrain to a PNG (`--preview PATH.png`).
     Terrain(cmd::terrain::TerrainArgs),
+    /// Solve the quasi-static torque optimisation for one state file (`--state STATE.json`).
+    Solve(cmd::solve::SolveArgs),
+    /// Solve many seeded random states and report required friction and solve times per solver.
+    Sweep(cmd::sweep::SweepArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -48,6 +52,8 @@ fn main() -> std::process::ExitCode {
         Command::Run(c) => proc::run(&c),
         Command::Compare(c) => cmd::compare::run(&c),
         Command::Terrain(c) => cmd::terrain::run(&c),
+        Command::Solve(c) => cmd::solve::run(&c),
+        Command::Sweep(c) => cmd::sweep::run(&c),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

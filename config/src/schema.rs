@@ -482,7 +482,7 @@ pub struct Optimiser {
 impl Default for Optimiser {
     fn default() -> Self {
         Self {
-            solver: SolverKind::Equal,
+            solver: SolverKind::Exact,
         }
     }
 }

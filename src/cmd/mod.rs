@@ -2,4 +2,6 @@
 
 pub mod common;
 pub mod compare;
+pub mod solve;
+pub mod sweep;
 pub mod terrain;

@@ -1,6 +1,8 @@
 //! `rover sweep --states N --seed S [--solver ...] [--csv PATH]`: seeded random states through
 //! the solvers, with the distribution of the required friction coefficient, wins, status counts
-//! and solve times (see `optimiser::sweep`; sampling ranges in `optimiser::sampling`).
+//! and solve times (see `optimiser::sweep`). Angles are uniform and independent over
+//! (degrees): contact [−30, 45] per wheel, bogie [−20, 20] per side, fork [−15, 25],
+//! roll [−15, 15], pitch [−25, 25] (`optimiser::sampling::Ranges::default`).
 
 use crate::cmd::common::LaunchArgs;
 use crate::cmd::solve::SolverArg;
@@ -11,7 +13,8 @@ use optimiser::sweep::{self, SweepOptions};
 use std::io::Write;
 use std::path::PathBuf;
 
-/// Arguments of `rover sweep`.
+/// Arguments of `rover sweep`. States are sampled uniformly (degrees): contact [−30, 45],
+/// bogie [−20, 20], fork [−15, 25], roll [−15, 15], pitch [−25, 25].
 #[derive(clap::Args, Debug)]
 pub struct SweepArgs {
     /// Launch description (rover geometry, masses, limits) and overrides.

@@ -44,6 +44,8 @@ pub struct Summary {
     pub mean_abs_torque_nm: Option<f64>,
     /// Largest |motor torque| of any wheel at any tick (N·m), from the trace.
     pub peak_abs_torque_nm: Option<f64>,
+    /// Sensor sample to motor command latency per tick (µs): median, p99, max, from the trace.
+    pub latency_us: Option<[f64; 3]>,
     /// The MCAP trace (empty when the recorder was disabled).
     pub mcap: String,
     /// Wall-clock time of the run, start-up to stop (s).
@@ -101,6 +103,7 @@ impl Summary {
             motor_energy_j: energy,
             mean_abs_torque_nm: None,
             peak_abs_torque_nm: None,
+            latency_us: None,
             mcap: if cfg.enabled("recorder") {
                 cfg.recorder.path.clone()
             } else {
@@ -134,6 +137,20 @@ impl Summary {
         if n > 0 {
             self.mean_abs_torque_nm = Some(sum / n as f64);
             self.peak_abs_torque_nm = Some(peak);
+        }
+        let mut lat: Vec<f64> = trace
+            .messages(shm_types::HW_MOTORS.name)
+            .iter()
+            .filter_map(|m| {
+                let h = &m.value["header"];
+                let (stamp, origin) = (h["stamp_ns"].as_f64()?, h["origin_ns"].as_f64()?);
+                (origin > 0.0 && stamp >= origin).then(|| (stamp - origin) * 1e-3)
+            })
+            .collect();
+        if !lat.is_empty() {
+            lat.sort_by(f64::total_cmp);
+            let at = |q: f64| lat[((lat.len() - 1) as f64 * q).round() as usize];
+            self.latency_us = Some([at(0.5), at(0.99), lat[lat.len() - 1]]);
         }
     }
 
@@ -172,6 +189,11 @@ impl Summary {
         if let (Some(mean), Some(peak)) = (self.mean_abs_torque_nm, self.peak_abs_torque_nm) {
             s.push_str(&format!(
                 "  motor torque    mean |M| {mean:.3} N·m, peak |M| {peak:.3} N·m\n"
+            ));
+        }
+        if let Some([med, p99, max]) = self.latency_us {
+            s.push_str(&format!(
+                "  latency         sensor sample to motor command: median {med:.0} µs, p99 {p99:.0} µs, max {max:.0} µs\n"
             ));
         }
         if !self.mcap.is_empty() {

@@ -44,11 +44,10 @@ pub fn main(ctx: &Ctx) -> Result<()> {
                 }
                 // The amplifier watchdog: a command counts while it is younger than the deadline.
                 let newest = motors_in.latest()?;
-                let fresh = newest.filter(|c| {
+                newest.filter(|c| {
                     let age = monotonic_ns().saturating_sub(c.header.stamp_ns);
                     age < ctx.cfg.motor_driver.deadline_periods * ctx.period().as_nanos() as u64
-                });
-                fresh
+                })
             }
         };
         if terminating() {
