@@ -340,7 +340,8 @@ pub struct SimTruth {
     pub wheel_angle_rad: [f64; WHEELS],
     /// True wheel displacement over the last tick, Δw of equation (8) (m).
     pub wheel_disp_m: [f64; WHEELS],
-    /// Slip over the last tick, s = Δw − Δθ·R of equation (8) (m).
+    /// Slip over the last tick, s = Δw − Δθ·R of equation (8) (m), Δθ the wheel's rotation
+    /// relative to the ground (carrier-relative rotation plus the carrier's rotation).
     pub wheel_slip_m: [f64; WHEELS],
     /// Σ|s| per wheel since tick 0 (m); the sum over wheels is S of equation (9).
     pub wheel_slip_total_m: [f64; WHEELS],

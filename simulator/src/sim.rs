@@ -545,7 +545,12 @@ impl Simulator {
             let dw = (centre - ws.centre).dot(t_dir);
             ws.centre = centre;
             self.acc.disp[i] += dw;
-            self.acc.slip[i] += dw - dtheta * self.geom.radius;
+            // Slip is the motion of the contact point: it needs the wheel's rotation relative to
+            // the ground, i.e. relative to its carrier plus the carrier's own rotation about the
+            // axle. With the carrier-relative angle alone, every change of body or bogie pitch
+            // would count as slip (R·Δpitch per wheel) although the tyre never moved on the ground.
+            let dtheta_ground = dtheta + self.angvel(c).dot(a) * dt;
+            self.acc.slip[i] += dw - dtheta_ground * self.geom.radius;
         }
     }
 
