@@ -33,6 +33,9 @@ enum Command {
     Solve(cmd::solve::SolveArgs),
     /// Solve many seeded random states and report required friction and solve times per solver.
     Sweep(cmd::sweep::SweepArgs),
+    /// Check the quasi-static model against the physics on seeded poses at rest (normal forces
+    /// within 5% of the weight, drift below 1 mm in 2 s).
+    ValidateModel(cmd::validate::ValidateArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -54,6 +57,7 @@ fn main() -> std::process::ExitCode {
         Command::Terrain(c) => cmd::terrain::run(&c),
         Command::Solve(c) => cmd::solve::run(&c),
         Command::Sweep(c) => cmd::sweep::run(&c),
+        Command::ValidateModel(c) => cmd::validate::run(&c),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
