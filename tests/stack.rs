@@ -61,6 +61,17 @@ fn flat_run_drives_one_metre_and_records_every_tick() {
             topic.name
         );
     }
+    // The optimiser ran the exact solver on every tick and the trace shows what it achieved.
+    let torques = trace.messages("rover/torques");
+    for m in torques {
+        let v = &m.value;
+        assert_eq!(v["solver"], "Exact", "{v}");
+        assert_eq!(v["status"], "Optimal", "{v}");
+        let mu = v["mu"].as_f64().expect("mu recorded");
+        assert!((0.0..0.1).contains(&mu), "flat ground needs almost no friction: {mu}");
+        assert!(v["solve_ns"].as_u64().unwrap() > 0);
+        assert!(v["lower_bound"].as_f64().unwrap() <= mu + 1e-9);
+    }
     assert_clean(&run);
 }
 
