@@ -13,14 +13,9 @@
 //!   `SimTruth::contact_angle_rad`, over the (tick, wheel) pairs whose `SimTruth::contact_mask`
 //!   bit is set. A wheel touching nothing has no true contact angle (the simulator holds its
 //!   last one, the estimator flags its own as held): such pairs are left out, and counted.
-//! - **Rolling slip** of wheel i over a tick: `SimTruth::wheel_slip_m` (equation (8) with Δθ the
-//!   wheel's rotation relative to its carrier) plus `R·Δα`, α the carrier's pitch in the world
-//!   (body pitch plus the bogie or fork angle; the rear wheel's carrier is the body). A wheel
-//!   that rolls without sliding on a carrier that pitches by Δα turns by Δθ − Δα relative to
-//!   the ground, so the reported slip of such a wheel is −R·Δα, not 0: on the default run that
-//!   term is almost all of the reported slip (about 0.99 m of S, against about 0.01 m of
-//!   rolling slip). The correction is exact about the axle while roll stays 0, as on type-1
-//!   terrain (2D profiles extruded across y).
+//! - **Rolling slip** of wheel i over a tick: `SimTruth::wheel_slip_m`, equation (8) with Δθ the
+//!   wheel's rotation relative to the ground (so a wheel rolling on a pitching carrier does not
+//!   count as slipping).
 //! - **Slip ticks**: ticks on which at least one wheel's |rolling slip| exceeds 20 % of the
 //!   nominal travel of a tick (`Vd · dt` = 1 mm at 0.1 m/s and 100 Hz), i.e. 0.2 mm.
 //! - **Which run slips**: under torque control at the default friction 0.7 no wheel slips by
@@ -32,12 +27,12 @@
 mod common;
 
 use controller::Controller;
-use estimator::{Carrier, Estimator};
+use estimator::Estimator;
 use motor_driver::{EncoderRates, MotorDriver};
 use optimiser::Optimiser;
 use rover_config::LaunchConfig;
 use sensor::SensorConverter;
-use shm_types::{HwMotors, HwSensors, Sensors, SimTruth, State, WHEELS, Wheel, WheelCmd};
+use shm_types::{HwMotors, HwSensors, Sensors, SimTruth, State, WHEELS, WheelCmd};
 use simulator::Simulator;
 use std::f64::consts::{PI, TAU};
 use std::sync::OnceLock;
@@ -101,7 +96,6 @@ fn closed_loop(cfg: &LaunchConfig) -> Vec<(SimTruth, State)> {
 struct LoopRun {
     name: &'static str,
     ticks: Vec<(SimTruth, State)>,
-    radius: f64,
     slip_threshold: f64,
 }
 
@@ -115,7 +109,6 @@ impl LoopRun {
         let run = LoopRun {
             name,
             ticks,
-            radius: cfg.rover.wheel_radius(),
             slip_threshold: SLIP_FRACTION * VD_MPS * cfg.stack.control_dt(),
         };
         let last = &run.ticks.last().unwrap().0;
@@ -131,19 +124,9 @@ impl LoopRun {
         run
     }
 
-    /// Rolling slip of every wheel over each tick (index k: from tick k − 1 to tick k, k ≥ 1).
+    /// Rolling slip of every wheel over each tick (index k: from tick k − 1 to tick k).
     fn rolling_slip(&self) -> Vec<[f64; WHEELS]> {
-        let carrier_pitch =
-            |t: &SimTruth, w: Wheel| t.rpy_rad[1] + Carrier::of(w).angle(t.bogie_rad, t.fork_rad);
-        let mut out = vec![[0.0; WHEELS]];
-        for pair in self.ticks.windows(2) {
-            let (a, b) = (&pair[0].0, &pair[1].0);
-            out.push(Wheel::ALL.map(|w| {
-                let i = w.index();
-                b.wheel_slip_m[i] + self.radius * (carrier_pitch(b, w) - carrier_pitch(a, w))
-            }));
-        }
-        out
+        self.ticks.iter().map(|(t, _)| t.wheel_slip_m).collect()
     }
 
     /// The ticks on which at least one wheel slips, with the number of wheels slipping.
@@ -339,14 +322,9 @@ fn roll_and_pitch_within_half_a_degree_rms() {
 fn speed_within_ten_percent_rms() {
     let run = default_run();
     let (all, n) = rms(run.ticks.iter().map(|(t, s)| speed_error(t, s)));
-    let reported = run
-        .ticks
-        .iter()
-        .filter(|(t, _)| t.wheel_slip_m.iter().any(|s| s.abs() > run.slip_threshold))
-        .count();
     eprintln!(
         "{}: Vr RMS error {all:.4} m/s over {n} ticks (bound {SPEED_BOUND_MPS:.3} m/s); \
-         {} slip ticks by rolling slip, {reported} by the reported wheel_slip_m",
+         {} slip ticks",
         run.name,
         run.slip_ticks().len()
     );
@@ -381,12 +359,9 @@ fn speed_within_ten_percent_rms_while_one_wheel_slips_under_speed_control() {
     assert_speed_on_slip_ticks(speed_control_run(), 1..=1);
 }
 
-/// Issue 5 also asks the estimate to be robust to two slipping wheels. Under speed control the
-/// ticks with exactly two wheels slipping give about 0.013 m/s RMS (the other four wheels are
-/// within 0.003 m/s of the ground speed on those ticks, so the odometry vote is dragged by the
-/// two slipping ones).
+/// Issue 5 also asks the estimate to be robust to two slipping wheels: under speed control
+/// hundreds of ticks have exactly two wheels slipping together.
 #[test]
-#[ignore = "the estimator's Vr exceeds 0.01 m/s RMS while two wheels slip together"]
 fn speed_within_ten_percent_rms_while_two_wheels_slip_under_speed_control() {
     assert_speed_on_slip_ticks(speed_control_run(), 2..=2);
 }

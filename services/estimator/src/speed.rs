@@ -78,11 +78,11 @@ pub fn odometry_consensus(speeds: &[Option<f64>; WHEELS], floor: f64) -> Option<
     let mad = median(&mut dev[..n]);
     let tol =
         (REJECT_SIGMAS * MAD_TO_SIGMA * mad).max(floor.max(0.0) + REJECT_RELATIVE * med.abs());
-    let (mut sum, mut count, mut used, mut rejected) = (0.0, 0, 0u32, 0u32);
+    let (mut agree, mut count, mut used, mut rejected) = ([0.0; WHEELS], 0, 0u32, 0u32);
     for i in 0..WHEELS {
         if let Some(v) = usable(i) {
             if (v - med).abs() <= tol {
-                sum += v;
+                agree[count] = v;
                 count += 1;
                 used |= 1 << i;
             } else {
@@ -90,10 +90,14 @@ pub fn odometry_consensus(speeds: &[Option<f64>; WHEELS], floor: f64) -> Option<
             }
         }
     }
-    // The median itself is always within tolerance, so at least one wheel agrees... except for
-    // an even count whose median lies between two far-apart halves: then take the median.
+    // The agreeing wheels vote by their median, not their mean: two wheels slipping by less
+    // than the tolerance (which must exceed the encoder quantisation) would otherwise still
+    // pull the mean by a third of their slip. The median of an even count averages the middle
+    // two, which keeps most of the mean's smoothing of the encoder quantisation. The median
+    // itself is always within tolerance, so at least one wheel agrees, except for an even count
+    // whose median lies between two far-apart halves: then take the median of all.
     let speed = if count > 0 {
-        sum / f64::from(count)
+        median(&mut agree[..count])
     } else {
         med
     };
