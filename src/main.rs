@@ -36,6 +36,10 @@ enum Command {
     /// Check the quasi-static model against the physics on seeded poses at rest (normal forces
     /// within 5% of the weight, drift below 1 mm in 2 s).
     ValidateModel(cmd::validate::ValidateArgs),
+    /// Measure the whole stack's speed against the simulator alone, in the same run.
+    Bench(cmd::bench::BenchArgs),
+    /// Summarise a recorded trace: tick continuity, optimiser µ and solve time, slip, latency.
+    Report(cmd::report::ReportArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -57,6 +61,8 @@ fn main() -> std::process::ExitCode {
         Command::Terrain(c) => cmd::terrain::run(&c),
         Command::Solve(c) => cmd::solve::run(&c),
         Command::Sweep(c) => cmd::sweep::run(&c),
+        Command::Bench(c) => cmd::bench::run(&c),
+        Command::Report(c) => cmd::report::run(&c),
         Command::ValidateModel(c) => cmd::validate::run(&c),
     };
     match result {

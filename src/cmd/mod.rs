@@ -6,3 +6,5 @@ pub mod solve;
 pub mod sweep;
 pub mod terrain;
 pub mod validate;
+pub mod bench;
+pub mod report;
