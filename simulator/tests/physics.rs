@@ -147,7 +147,10 @@ fn constant_equal_torques_drive_forward_and_slip_is_reported_per_wheel() {
 
 #[test]
 fn torques_are_saturated_and_non_finite_ones_ignored() {
-    let cfg = LaunchConfig::default();
+    // Saturation alone: the DC motor curve (tested with the simulator's unit tests) would lower
+    // the torque of a wheel that speeds up within the tick.
+    let mut cfg = LaunchConfig::default();
+    cfg.rover.motor_no_load_speed_rad_s = 0.0;
     let mut sim = Simulator::new(&cfg).unwrap();
     sim.step_torques(&[100.0, -100.0, f64::NAN, f64::INFINITY, 0.1, 0.0]);
     let (_, t) = sense(&mut sim);
