@@ -68,7 +68,10 @@ fn flat_run_drives_one_metre_and_records_every_tick() {
         assert_eq!(v["solver"], "Exact", "{v}");
         assert_eq!(v["status"], "Optimal", "{v}");
         let mu = v["mu"].as_f64().expect("mu recorded");
-        assert!((0.0..0.1).contains(&mu), "flat ground needs almost no friction: {mu}");
+        assert!(
+            (0.0..0.1).contains(&mu),
+            "flat ground needs almost no friction: {mu}"
+        );
         assert!(v["solve_ns"].as_u64().unwrap() > 0);
         assert!(v["lower_bound"].as_f64().unwrap() <= mu + 1e-9);
     }
@@ -223,4 +226,40 @@ fn realtime_run_keeps_the_control_rate() {
         "median sensor period {median} s"
     );
     assert_clean(&run);
+}
+
+#[test]
+fn children_die_with_a_killed_launcher() {
+    let mut run = Run::new("orphans");
+    run.spawn(&["stack.distance_m=5.0"]);
+    let start = Instant::now();
+    let pids = loop {
+        if let Some(p) = run
+            .pids()
+            .filter(|p| p.as_object().is_some_and(|o| o.len() == 7))
+        {
+            break p;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "no pids.json");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    std::thread::sleep(Duration::from_millis(500));
+    run.kill_launcher();
+    let children: Vec<u32> = pids
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap() as u32)
+        .collect();
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let alive = |pid: u32| {
+        std::fs::read_to_string(format!("/proc/{pid}/stat"))
+            .map(|s| !s.contains(") Z "))
+            .unwrap_or(false)
+    };
+    while children.iter().any(|&p| alive(p)) && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let left: Vec<u32> = children.into_iter().filter(|&p| alive(p)).collect();
+    assert!(left.is_empty(), "children outlived the launcher: {left:?}");
 }

@@ -97,6 +97,14 @@ impl Run {
         }
     }
 
+    /// SIGKILLs the launcher (no chance to clean up: its children must die by themselves).
+    pub fn kill_launcher(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+
     /// Runs the launcher to completion.
     pub fn run(&mut self, sets: &[&str], limit: Duration) -> (bool, String, String) {
         self.spawn(sets);
