@@ -16,33 +16,12 @@ const REBASE_AFTER: u32 = 3;
 
 /// A [`Sensors`] sample with every value zero and every channel invalid.
 pub fn blank_sensors() -> Sensors {
-    Sensors {
-        header: Header::default(),
-        wheel_angle_rad: [0.0; WHEELS],
-        wheel_rate_rad_s: [0.0; WHEELS],
-        bogie_rad: [0.0; 2],
-        fork_rad: 0.0,
-        accel_mps2: [0.0; 3],
-        gyro_rad_s: [0.0; 3],
-        tactile: [[0.0; TACTILE_SENSORS]; WHEELS],
-        dt_s: 0.0,
-        valid: 0,
-        missed_periods: 0,
-    }
+    Sensors::default()
 }
 
 /// A [`HwSensors`] sample with every count zero (tests, simulators).
 pub fn blank_hw_sensors() -> HwSensors {
-    HwSensors {
-        header: Header::default(),
-        encoder_counts: [0; WHEELS],
-        bogie_counts: [0; 2],
-        fork_counts: 0,
-        reserved: 0,
-        accel_counts: [0; 3],
-        gyro_counts: [0; 3],
-        tactile_counts: [[0; TACTILE_SENSORS]; WHEELS],
-    }
+    HwSensors::default()
 }
 
 /// Per-wheel encoder tracking.
