@@ -491,7 +491,9 @@ impl Default for Optimiser {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Model {
-    /// Keep the fork and bogie link weights in the quasi-static model (the paper neglects them).
+    /// Keep the fork and bogie link weights in the quasi-static model. The paper neglects them
+    /// (the default); here they are 8% of the rover's weight, and without them the model's normal
+    /// forces miss the physics by up to 5.4% of the weight on some poses (`rover validate-model`).
     pub include_link_weights: bool,
 }
 

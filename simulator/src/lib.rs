@@ -109,6 +109,7 @@ pub mod preview;
 pub mod rover;
 mod sim;
 pub mod terrain;
+pub mod validate;
 
 pub use error::SimError;
 pub use preview::{PreviewInfo, preview};
@@ -117,49 +118,14 @@ pub use sim::{
 };
 pub use terrain::{Ground, HeightGrid, Profile, Terrain};
 
-use shm_types::{Header, HwSensors, SimTruth, TACTILE_SENSORS, WHEELS};
+use shm_types::{HwSensors, SimTruth};
 
 /// An all-zero `HwSensors` to be filled by [`Simulator::sense`].
 pub fn blank_hw_sensors() -> HwSensors {
-    HwSensors {
-        header: Header::default(),
-        encoder_counts: [0; WHEELS],
-        bogie_counts: [0; 2],
-        fork_counts: 0,
-        reserved: 0,
-        accel_counts: [0; 3],
-        gyro_counts: [0; 3],
-        tactile_counts: [[0; TACTILE_SENSORS]; WHEELS],
-    }
+    HwSensors::default()
 }
 
 /// An all-zero `SimTruth` to be filled by [`Simulator::sense`].
 pub fn blank_truth() -> SimTruth {
-    SimTruth {
-        header: Header::default(),
-        time_s: 0.0,
-        position_m: [0.0; 3],
-        orientation: [1.0, 0.0, 0.0, 0.0],
-        rpy_rad: [0.0; 3],
-        velocity_mps: [0.0; 3],
-        angular_velocity_rad_s: [0.0; 3],
-        speed_mps: 0.0,
-        distance_m: 0.0,
-        wheel_center_m: [[0.0; 3]; WHEELS],
-        wheel_angle_rad: [0.0; WHEELS],
-        wheel_disp_m: [0.0; WHEELS],
-        wheel_slip_m: [0.0; WHEELS],
-        wheel_slip_total_m: [0.0; WHEELS],
-        normal_n: [0.0; WHEELS],
-        traction_n: [0.0; WHEELS],
-        lateral_n: [0.0; WHEELS],
-        contact_angle_rad: [0.0; WHEELS],
-        bogie_rad: [0.0; 2],
-        fork_rad: 0.0,
-        applied_torque_nm: [0.0; WHEELS],
-        motor_energy_j: 0.0,
-        contact_mask: 0,
-        finished: 0,
-        missed_commands: 0,
-    }
+    SimTruth::default()
 }

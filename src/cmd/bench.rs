@@ -53,7 +53,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         stack_rtf / alone.real_time_factor.max(1e-9)
     );
     if let Some([med, p99, max]) = stack.latency_us {
-        println!("latency         : sensor sample to motor command median {med:.0} µs, p99 {p99:.0} µs, max {max:.0} µs");
+        println!(
+            "latency         : sensor sample to motor command median {med:.0} µs, p99 {p99:.0} µs, max {max:.0} µs"
+        );
     }
     Ok(())
 }

@@ -58,8 +58,15 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     println!(
         "{}: {}{}",
         args.trace.display(),
-        if trace.complete { "complete" } else { "not finished by its writer" },
-        trace.damage.as_ref().map_or(String::new(), |d| format!(" ({d})"))
+        if trace.complete {
+            "complete"
+        } else {
+            "not finished by its writer"
+        },
+        trace
+            .damage
+            .as_ref()
+            .map_or(String::new(), |d| format!(" ({d})"))
     );
     for t in ALL_TOPICS {
         let r = trace.check_ticks(t.name);
@@ -74,7 +81,10 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         );
     }
 
-    let friction = args.friction.or_else(|| run_friction(&trace)).unwrap_or(0.7);
+    let friction = args
+        .friction
+        .or_else(|| run_friction(&trace))
+        .unwrap_or(0.7);
     let mu = field(&trace, "rover/torques", "mu");
     let infinite = trace.messages("rover/torques").len() - mu.len();
     if let Some((med, p99, max)) = quantiles(mu.clone()) {
@@ -99,7 +109,9 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     println!("optimiser status per tick: {statuses:?}");
     let degraded = count_str(&trace, "rover/wheel_cmd", "status", |s| s != "Normal");
     println!("controller ticks degraded or without state: {degraded}");
-    let safe = count_str(&trace, "rover/hw/motors", "state", |s| s.starts_with("Safe"));
+    let safe = count_str(&trace, "rover/hw/motors", "state", |s| {
+        s.starts_with("Safe")
+    });
     println!("motor driver ticks in its safe state: {safe}");
 
     if let Some(last) = trace.messages("sim/truth").last() {
@@ -122,7 +134,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         .filter_map(|m| {
             let h = &m.value["header"];
             let (s, o) = (h["stamp_ns"].as_f64()?, h["origin_ns"].as_f64()?);
-            (o > 0.0 && s >= o).then(|| (s - o) * 1e-3)
+            (o > 0.0 && s >= o).then_some((s - o) * 1e-3)
         })
         .collect();
     if let Some((med, p99, max)) = quantiles(lat) {

@@ -1,29 +1,62 @@
 //! `rover validate-model [FILE] [--set k=v]... [--poses N] [--seed S] [--json]`: the quasi-static
 //! model against the physics (issue 4, check 1).
 //!
-//! For each seeded pose the rover is dropped onto the terrain and settles with its brakes on
-//! while the sensor and estimator libraries run on the simulator's raw readings, as the stack
-//! would; the optimiser (`[optimiser] solver`) then solves the *estimated* state, its torques
-//! are applied and held, and after [`HOLD_SETTLE_S`] a [`WINDOW_S`] window follows in which
-//! the rover must not move more than [`DRIFT_BOUND_M`] and at whose end rapier's contact normal
-//! forces must agree with the optimiser's predicted normal forces within [`NORMAL_BOUND_FRAC`]
-//! of the rover's weight, per wheel. The same comparison for the *true* state (the simulator's
-//! ground truth at the end of the window, the held torques) is reported alongside: it separates
-//! model error from estimation error.
+//! For each seeded pose the rover is dropped onto the terrain and held at rest by the stack's
+//! torque controller: every tick the sensor and estimator libraries turn the simulator's raw
+//! readings into the state, the optimiser (`[optimiser] solver`) solves the *estimated* state,
+//! and the command is the paper's `Mo + (N_i/N_m)·Mc` with the velocity loop at Vd = 0
+//! (`[controller]` gains). After [`LAND_S`] + [`SETTLE_S`] a [`WINDOW_S`] window follows in
+//! which the rover must not move more than [`DRIFT_BOUND_M`], and at whose end rapier's contact
+//! normal forces (mean of the last [`AVERAGE_TICKS`] ticks) must agree with the optimiser's
+//! prediction for the estimated state within [`NORMAL_BOUND_FRAC`] of the rover's weight, per
+//! wheel. The model's
+//! normal forces for the *true* state (the simulator's ground truth, the applied torques) are
+//! reported alongside: they separate model error from estimation error. So is the velocity
+//! loop's correction `Σ|Mw_i|/R`, the part of the holding force the model's torques missed.
 //!
-//! Poses: half on type-1 and half on type-2 terrains ([`POSES_PER_TERRAIN`] per terrain seed,
-//! seeds from `terrain.seed` up), or all on the launch file's terrain when it is not `flat` or
-//! `--set terrain.kind=...` is given. A pose that does not fit the model (a wheel in the air,
-//! the body on the ground, a link at its end stop), whose state the optimiser cannot solve
-//! (infeasible, degenerate), or that needs more friction than the terrain has, is resampled on
-//! the same terrain; the counts are reported.
+//! # Why the velocity loop, and why it is fed the true speed
+//! Held constant, the optimiser's torques alone do not keep this rover still (`--hold torques`
+//! runs that protocol): under constant torques the rover's equilibrium is neutral along its
+//! rolling direction on planar ground and unstable on crests, and the simulated drivetrain has
+//! no static resistance (rolling resistance is `c·N·R·tanh(ω/ε)`, smooth through zero), so any
+//! torque imbalance creeps, at about `imbalance / (c·W) · ε·R` (≈ 1 mm/s for 0.5 % of the weight
+//! with the defaults). The model's imbalance comes from its simplifications (no lateral force on
+//! the bogie wheels, contact in the wheel's mid-plane): normal forces off by 1–3 % of the weight
+//! at contact angles of 5–15° leave the traction balance off by 0.2–1 % of the weight, while
+//! 1 mm in 2 s allows about 0.25 %. The paper's answer to exactly this is its velocity loop
+//! (section V); it is used here with Vd = 0. The loop is fed the simulator's true speed: the
+//! estimator's speed at rest is biased by 1–2 mm/s (its IMU-fused Vr), so the loop would hold
+//! the estimate still while the rover creeps at that speed; and the odometry alone is
+//! quantised to 0.1 mm per encoder count, whose noise through the loop's gain moves the rover
+//! by more than the bound. The model under test sees only the estimated state.
+//!
+//! # Results (default seed, 50 poses, this 2-core machine: about a minute)
+//! - `--set model.include_link_weights=true`: worst normal force error 3.5 % of the weight for
+//!   the estimated state (3.5 % for the true state), worst drift 0.42 mm (median 0.04 mm), the
+//!   velocity loop's correction 0.16 % of the weight (median; worst 1.4 %). PASS.
+//! - The default launch (link weights neglected, as in the paper): worst 5.4 % (two poses, on
+//!   a bogie wheel and the front wheel), correction 0.44 % (median): FAIL. The simulated rover
+//!   carries 1.1 kg of fork and bogie links (8 % of its weight); the model without them puts
+//!   too little load on the bogie wheels (the bogie links hang on their pivots) and asks for
+//!   8 % too little holding traction on slopes.
+//! - `--hold torques` (link weights modelled): 34 of 50 poses move more than 1 mm in 2 s
+//!   (median 2.2 mm; poses on crests run away, up to 0.46 m).
+//!
+//! # Poses
+//! Half on type-1 and half on type-2 terrains ([`POSES_PER_TERRAIN`] poses per terrain seed,
+//! seeds counting up from `terrain.seed`; each terrain is built once), or all on the launch
+//! description's terrain when its kind is not `flat` or `--set terrain.kind=...` is given.
+//! Positions are uniform over the terrain's featured part, headings uniform. A pose that does
+//! not fit the model (a wheel in the air, the body on the ground, a link at its end stop), whose
+//! state the optimiser reports infeasible or degenerate, or whose optimum needs more friction
+//! than `terrain.friction`, is resampled on the same terrain; the counts are reported.
 
 use crate::cmd::common::LaunchArgs;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use optimiser::model::{COL_L_FRONT, COL_L_REAR, col_n, col_t};
 use optimiser::{Optimiser, RoverModel, RoverState, Solution, status_name};
-use rover_config::{LaunchConfig, TerrainKind};
+use rover_config::{ControllerMode, LaunchConfig, TerrainKind};
 use serde::Serialize;
 use shm_types::{SimTruth, SolveStatus, State, WHEELS, Wheel};
 use simulator::validate::{DriftMeter, Pose, PoseSampler, Unfit, check_resting, place};
@@ -36,18 +69,36 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 pub const NORMAL_BOUND_FRAC: f64 = 0.05;
 /// Bound on the rover's motion over the window (m).
 pub const DRIFT_BOUND_M: f64 = 1.0e-3;
-/// Braked settling with the estimator running, after the drop (s).
-pub const BRAKE_S: f64 = 0.3;
-/// Held torques before the window starts (s): contact forces redistribute.
-pub const HOLD_SETTLE_S: f64 = 0.5;
+/// Landing under the optimiser's torques, re-solved every tick (s).
+pub const LAND_S: f64 = 0.3;
+/// Velocity-loop hold: settling with the loop before the window (s). At creep speeds the
+/// rolling resistance is soft (creep speed `G = 6ε/(c·W)` ≈ 0.11 m/s per N·m of imbalance per
+/// wheel), so the loop's integral converges with a time constant `(1 + G·kp)/(G·ki)` ≈ 2 s at
+/// the default gains: 3 s leave a fifth of the landing's creep to unwind in the window.
+pub const SETTLE_S: f64 = 3.0;
 /// The window over which the drift is measured (s).
 pub const WINDOW_S: f64 = 2.0;
+/// `--hold torques`: the optimiser's torques are frozen after landing and held this long
+/// before the window starts (s).
+pub const FROZEN_SETTLE_S: f64 = 0.5;
 /// Measured normal forces are averaged over this many last ticks of the window.
 pub const AVERAGE_TICKS: usize = 10;
 /// Poses drawn on each generated terrain seed.
 pub const POSES_PER_TERRAIN: usize = 5;
 /// Samples tried per pose before giving up.
 pub const MAX_ATTEMPTS: usize = 40;
+
+/// How the rover is held at rest.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Hold {
+    /// The stack's torque controller: optimal torques plus the velocity loop at Vd = 0.
+    #[value(name = "velocity-loop")]
+    VelocityLoop,
+    /// The optimiser's torques for the estimated state, frozen after landing and held.
+    #[value(name = "torques")]
+    Torques,
+}
 
 /// Arguments of `rover validate-model`.
 #[derive(clap::Args, Debug)]
@@ -65,6 +116,10 @@ pub struct ValidateArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// How the rover is held at rest. Held constant, the optimal torques alone let it creep:
+    /// the simulated rolling resistance vanishes at rest, so any torque imbalance rolls it.
+    #[arg(long, value_enum, default_value = "velocity-loop")]
+    pub hold: Hold,
     /// Worker threads (default: the machine's cores, at most 4).
     #[arg(long)]
     pub jobs: Option<usize>,
@@ -79,11 +134,11 @@ pub struct PoseResult {
     pub terrain: String,
     /// Terrain seed.
     pub terrain_seed: u64,
-    /// Reference point x, y (m) and heading (degrees).
+    /// Reference point x (m).
     pub x_m: f64,
-    /// See `x_m`.
+    /// Reference point y (m).
     pub y_m: f64,
-    /// See `x_m`.
+    /// Heading (degrees).
     pub yaw_deg: f64,
     /// Samples drawn for this pose (1 = the first fitted).
     pub attempts: usize,
@@ -91,13 +146,17 @@ pub struct PoseResult {
     pub status: String,
     /// Friction the optimal torques need.
     pub mu: f64,
-    /// Held torques (N·m, wheel order).
-    pub torques_nm: [f64; WHEELS],
-    /// Normal forces rapier measured (N, mean of the last ticks of the window).
+    /// Optimal torques Mo for the estimated state (N·m, wheel order).
+    pub optimal_nm: [f64; WHEELS],
+    /// Torques applied at the end of the window (N·m): Mo plus the velocity loop's Mw.
+    pub applied_nm: [f64; WHEELS],
+    /// Σ|Mw_i|/R over the weight: the holding force the model's torques missed.
+    pub hold_correction_frac_weight: f64,
+    /// Normal forces rapier measured (N).
     pub measured_n: [f64; WHEELS],
     /// Normal forces the optimiser predicted for the estimated state (N).
     pub predicted_n: [f64; WHEELS],
-    /// Normal forces the model gives for the true state and the held torques (N).
+    /// Normal forces of the model for the true state and the applied torques (N).
     pub predicted_true_n: [f64; WHEELS],
     /// |predicted − measured| / weight per wheel (estimated state).
     pub error_frac_weight: [f64; WHEELS],
@@ -107,10 +166,14 @@ pub struct PoseResult {
     pub worst_wheel: &'static str,
     /// Largest |predicted_true − measured| / weight.
     pub worst_true_error_frac_weight: f64,
-    /// Largest estimated-minus-true angle over the state vector (degrees).
+    /// Largest |estimated − true| over the state vector (degrees)…
     pub state_error_deg: f64,
-    /// Largest displacement of the body or a wheel centre over the window (m).
+    /// …and the field where it occurs.
+    pub state_error_field: String,
+    /// Largest displacement of the body reference point or a wheel centre in the window (m).
     pub drift_m: f64,
+    /// Σ|s| of equation (8) over the six wheels in the window (m): sliding, not rolling.
+    pub window_slip_m: f64,
 }
 
 /// The whole run.
@@ -120,20 +183,26 @@ pub struct Report {
     pub poses: usize,
     /// Largest per-wheel normal force error over all poses (fraction of the weight).
     pub worst_normal_error_frac_weight: f64,
-    /// Same, for the true state.
-    pub worst_true_state_normal_error_frac_weight: f64,
     /// Largest drift over all poses (m).
     pub worst_drift_m: f64,
-    /// The bounds checked.
+    /// As `worst_normal_error_frac_weight`, for the true state.
+    pub worst_true_state_normal_error_frac_weight: f64,
+    /// Largest velocity-loop correction (fraction of the weight).
+    pub worst_hold_correction_frac_weight: f64,
+    /// Median velocity-loop correction (fraction of the weight).
+    pub median_hold_correction_frac_weight: f64,
+    /// Bound on the normal force error (fraction of the weight).
     pub normal_bound_frac_weight: f64,
-    /// See `normal_bound_frac_weight`.
+    /// Bound on the drift (m).
     pub drift_bound_m: f64,
-    /// The rover's weight (N) as simulated.
+    /// The rover's weight as simulated (N).
     pub weight_n: f64,
-    /// Solver used.
+    /// Solver.
     pub solver: String,
-    /// Whether the model includes the link weights.
+    /// Whether the model includes the fork and bogie link weights.
     pub include_link_weights: bool,
+    /// How the rover was held.
+    pub hold: Hold,
     /// Resampled candidate poses, by reason.
     pub resampled: BTreeMap<String, usize>,
     /// Whether every bound held.
@@ -142,12 +211,6 @@ pub struct Report {
     pub failures: Vec<String>,
     /// Per pose.
     pub per_pose: Vec<PoseResult>,
-}
-
-/// One slot of the run: which terrain its poses come from.
-#[derive(Debug, Clone, Copy)]
-struct Slot {
-    terrain: usize,
 }
 
 /// Runs `rover validate-model`.
@@ -171,7 +234,14 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<()> {
             .unwrap_or(1)
             .min(4)
     });
-    let report = validate(&cfg, fixed, args.poses, args.seed, jobs, &|| bar.inc(1))?;
+    let opts = Options {
+        fixed_terrain: fixed,
+        poses: args.poses,
+        seed: args.seed,
+        hold: args.hold,
+        jobs,
+    };
+    let report = validate(&cfg, &opts, &|| bar.inc(1))?;
     bar.finish_and_clear();
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -179,74 +249,97 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<()> {
         print!("{}", render(&report));
     }
     if !report.passed {
+        let r = &cfg.rover;
+        let links = r.fork_link_mass_kg + 2.0 * r.bogie_link_mass_kg;
+        let hint = if cfg.model.include_link_weights || links <= 0.0 {
+            String::new()
+        } else {
+            format!(
+                " (the model neglects the fork and bogie link weights, {links:.2} kg or {:.0}% \
+                 of the simulated rover; `--set model.include_link_weights=true` models them)",
+                100.0 * links / r.total_mass()
+            )
+        };
         bail!(
-            "the model does not match the physics: {}",
+            "the model does not match the physics: {}{hint}",
             report.failures.join("; ")
         );
     }
     Ok(())
 }
 
-/// Validates `poses` poses. `fixed`: all on `cfg`'s terrain, else half type 1, half type 2.
+/// What to validate.
+#[derive(Debug, Clone, Copy)]
+pub struct Options {
+    /// All poses on the launch description's terrain (else half type 1, half type 2).
+    pub fixed_terrain: bool,
+    /// Number of poses.
+    pub poses: usize,
+    /// Seed of the pose generator.
+    pub seed: u64,
+    /// How the rover is held.
+    pub hold: Hold,
+    /// Worker threads.
+    pub jobs: usize,
+}
+
+/// Validates the model on `opts.poses` poses; `progress` is called once per finished pose.
 pub fn validate(
     cfg: &LaunchConfig,
-    fixed: bool,
-    poses: usize,
-    seed: u64,
-    jobs: usize,
+    opts: &Options,
     progress: &(dyn Fn() + Sync),
 ) -> anyhow::Result<Report> {
-    // Terrains, built once each; slot k takes its poses from terrain `slots[k].terrain`.
+    let poses = opts.poses;
+    // Terrains, built once each; pose k is drawn on terrain `slots[k]`.
     let mut terrains: Vec<(rover_config::Terrain, Terrain)> = Vec::new();
     let mut slots = Vec::with_capacity(poses);
     let build = |t: &rover_config::Terrain| {
         Terrain::from_config(t).with_context(|| format!("building terrain `{:?}`", t.kind))
     };
-    if fixed {
+    if opts.fixed_terrain {
         terrains.push((cfg.terrain.clone(), build(&cfg.terrain)?));
-        slots.resize(poses, Slot { terrain: 0 });
+        slots.resize(poses, 0);
     } else {
-        let mut index: BTreeMap<(u8, u64), usize> = BTreeMap::new();
+        let mut index: BTreeMap<(bool, u64), usize> = BTreeMap::new();
         for k in 0..poses {
-            let (kind, tag) = if k % 2 == 0 {
-                (TerrainKind::Type1, 1u8)
-            } else {
-                (TerrainKind::Type2, 2u8)
-            };
+            let type1 = k % 2 == 0;
             let tseed = cfg.terrain.seed + ((k / 2) / POSES_PER_TERRAIN) as u64;
-            let at = match index.get(&(tag, tseed)) {
+            let at = match index.get(&(type1, tseed)) {
                 Some(&i) => i,
                 None => {
                     let t = rover_config::Terrain {
-                        kind,
+                        kind: if type1 {
+                            TerrainKind::Type1
+                        } else {
+                            TerrainKind::Type2
+                        },
                         seed: tseed,
                         ..cfg.terrain.clone()
                     };
                     let built = build(&t)?;
                     terrains.push((t, built));
-                    index.insert((tag, tseed), terrains.len() - 1);
+                    index.insert((type1, tseed), terrains.len() - 1);
                     terrains.len() - 1
                 }
             };
-            slots.push(Slot { terrain: at });
+            slots.push(at);
         }
     }
 
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<Result<Outcome, String>>>> = Mutex::new(vec![None; poses]);
-    let jobs = jobs.clamp(1, poses.max(1));
     std::thread::scope(|s| {
-        for _ in 0..jobs {
+        for _ in 0..opts.jobs.clamp(1, poses.max(1)) {
             s.spawn(|| {
                 loop {
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     if k >= poses {
                         break;
                     }
-                    let (tcfg, terrain) = &terrains[slots[k].terrain];
+                    let (tcfg, terrain) = &terrains[slots[k]];
                     let mut c = cfg.clone();
                     c.terrain = tcfg.clone();
-                    let r = validate_slot(&c, terrain, k, seed).map_err(|e| format!("{e:#}"));
+                    let r = validate_slot(&c, terrain, k, opts).map_err(|e| format!("{e:#}"));
                     if let Ok(mut v) = results.lock() {
                         v[k] = Some(r);
                     }
@@ -259,7 +352,6 @@ pub fn validate(
         .into_inner()
         .map_err(|_| anyhow::anyhow!("a validation worker panicked"))?;
 
-    let weight = simulator_weight(cfg);
     let mut per_pose = Vec::with_capacity(poses);
     let mut resampled: BTreeMap<String, usize> = BTreeMap::new();
     for (k, r) in results.into_iter().enumerate() {
@@ -273,56 +365,70 @@ pub fn validate(
         }
         per_pose.push(out.result);
     }
+    let failures = failures(&per_pose);
     let worst = |f: &dyn Fn(&PoseResult) -> f64| per_pose.iter().map(f).fold(0.0, f64::max);
-    let mut failures = Vec::new();
-    for p in &per_pose {
-        if !(p.worst_error_frac_weight <= NORMAL_BOUND_FRAC) {
-            failures.push(format!(
-                "pose {} ({} seed {}, x {:.3} y {:.3} yaw {:.1}°), {} wheel: normal force error \
-                 {:.1}% of the weight (model {:.2} N, rapier {:.2} N) exceeds {:.0}%",
-                p.pose,
-                p.terrain,
-                p.terrain_seed,
-                p.x_m,
-                p.y_m,
-                p.yaw_deg,
-                p.worst_wheel,
-                100.0 * p.worst_error_frac_weight,
-                p.predicted_n[wheel_index(p.worst_wheel)],
-                p.measured_n[wheel_index(p.worst_wheel)],
-                100.0 * NORMAL_BOUND_FRAC
-            ));
-        }
-        if !(p.drift_m <= DRIFT_BOUND_M) {
-            failures.push(format!(
-                "pose {} ({} seed {}, x {:.3} y {:.3} yaw {:.1}°): the rover moved {:.2} mm in \
-                 {WINDOW_S} s (bound {:.1} mm)",
-                p.pose,
-                p.terrain,
-                p.terrain_seed,
-                p.x_m,
-                p.y_m,
-                p.yaw_deg,
-                p.drift_m * 1e3,
-                DRIFT_BOUND_M * 1e3
-            ));
-        }
-    }
+    let mut corrections: Vec<f64> = per_pose
+        .iter()
+        .map(|p| p.hold_correction_frac_weight)
+        .collect();
+    corrections.sort_by(f64::total_cmp);
     Ok(Report {
         poses,
         worst_normal_error_frac_weight: worst(&|p| p.worst_error_frac_weight),
-        worst_true_state_normal_error_frac_weight: worst(&|p| p.worst_true_error_frac_weight),
         worst_drift_m: worst(&|p| p.drift_m),
+        worst_true_state_normal_error_frac_weight: worst(&|p| p.worst_true_error_frac_weight),
+        worst_hold_correction_frac_weight: corrections.last().copied().unwrap_or(0.0),
+        median_hold_correction_frac_weight: corrections
+            .get(corrections.len() / 2)
+            .copied()
+            .unwrap_or(0.0),
         normal_bound_frac_weight: NORMAL_BOUND_FRAC,
         drift_bound_m: DRIFT_BOUND_M,
-        weight_n: weight,
+        weight_n: weight(cfg),
         solver: format!("{:?}", cfg.optimiser.solver).to_lowercase(),
         include_link_weights: cfg.model.include_link_weights,
+        hold: opts.hold,
         resampled,
         passed: failures.is_empty(),
         failures,
         per_pose,
     })
+}
+
+/// One line per violated bound, naming the pose and the wheel.
+fn failures(per_pose: &[PoseResult]) -> Vec<String> {
+    let mut out = Vec::new();
+    for p in per_pose {
+        let at = format!(
+            "pose {} ({} seed {}, x {:.3} m, y {:.3} m, yaw {:.1}°)",
+            p.pose, p.terrain, p.terrain_seed, p.x_m, p.y_m, p.yaw_deg
+        );
+        if exceeds(p.worst_error_frac_weight, NORMAL_BOUND_FRAC) {
+            let i = wheel_index(p.worst_wheel);
+            out.push(format!(
+                "{at}, {} wheel: normal force error {:.2}% of the weight (model {:.2} N, rapier \
+                 {:.2} N) exceeds {:.0}%",
+                p.worst_wheel,
+                100.0 * p.worst_error_frac_weight,
+                p.predicted_n[i],
+                p.measured_n[i],
+                100.0 * NORMAL_BOUND_FRAC
+            ));
+        }
+        if exceeds(p.drift_m, DRIFT_BOUND_M) {
+            out.push(format!(
+                "{at}: the rover moved {:.2} mm in {WINDOW_S} s (bound {:.1} mm)",
+                p.drift_m * 1e3,
+                DRIFT_BOUND_M * 1e3
+            ));
+        }
+    }
+    out
+}
+
+/// `x > bound`, or not a number.
+fn exceeds(x: f64, bound: f64) -> bool {
+    x.is_nan() || x > bound
 }
 
 fn wheel_index(name: &str) -> usize {
@@ -332,8 +438,8 @@ fn wheel_index(name: &str) -> usize {
         .unwrap_or(0)
 }
 
-/// The rover's weight as simulated (every link, N).
-fn simulator_weight(cfg: &LaunchConfig) -> f64 {
+/// The rover's weight as simulated: every link, including the fork and bogies (N).
+fn weight(cfg: &LaunchConfig) -> f64 {
     cfg.rover.total_mass() * GRAVITY
 }
 
@@ -343,7 +449,7 @@ struct Outcome {
     rejected: BTreeMap<String, usize>,
 }
 
-/// The stack's sensing chain run in-process on the simulator's raw readings.
+/// The stack's sensing chain, run in-process on the simulator's raw readings.
 struct Chain {
     conv: sensor::SensorConverter,
     est: estimator::Estimator,
@@ -375,8 +481,44 @@ impl Chain {
     }
 }
 
+/// The stack's torque controller at Vd = 0 around the optimiser.
+struct Holder {
+    ctl: controller::Controller,
+    cmd: shm_types::WheelCmd,
+    dt: f64,
+}
+
+impl Holder {
+    fn new(cfg: &LaunchConfig) -> Self {
+        let mut c = cfg.clone();
+        c.controller.mode = ControllerMode::Torque;
+        c.controller.speed_mps = 0.0;
+        Self {
+            ctl: controller::Controller::new(&c),
+            cmd: controller::blank_cmd(),
+            dt: cfg.stack.control_dt(),
+        }
+    }
+
+    /// The command for this tick: `sol` solved for the estimated state, the velocity loop fed
+    /// the true speed (see the module docs).
+    fn command(&mut self, chain: &Chain, sol: &Solution) -> [f64; WHEELS] {
+        let mut state = chain.state;
+        state.speed_mps = chain.truth.speed_mps;
+        let torques = sol.to_torques(state.header, 0);
+        self.ctl.update(
+            &state,
+            Some(&torques),
+            state.header.tick,
+            self.dt,
+            &mut self.cmd,
+        );
+        self.cmd.torque_nm
+    }
+}
+
 fn ticks(seconds: f64, cfg: &LaunchConfig) -> usize {
-    (seconds * cfg.stack.control_hz).round().max(1.0) as usize
+    (seconds * cfg.stack.control_hz).round().max(0.0) as usize
 }
 
 fn true_state(t: &SimTruth) -> RoverState {
@@ -389,12 +531,19 @@ fn true_state(t: &SimTruth) -> RoverState {
     }
 }
 
-fn state_error_deg(a: &RoverState, b: &RoverState) -> f64 {
-    let (fa, fb) = (a.fields(), b.fields());
-    fa.iter()
-        .zip(fb.iter())
-        .map(|(x, y)| (x.1 - y.1).abs().to_degrees())
-        .fold(0.0, f64::max)
+/// Largest |a − b| over the state fields (degrees) and that field's name.
+fn state_error(a: &RoverState, b: &RoverState) -> (f64, String) {
+    a.fields()
+        .iter()
+        .zip(b.fields().iter())
+        .map(|(x, y)| ((x.1 - y.1).abs().to_degrees(), x.0))
+        .fold((0.0, String::new()), |(e, f), (d, field)| {
+            if d > e {
+                (d, field.to_string())
+            } else {
+                (e, f)
+            }
+        })
 }
 
 /// Draws poses for slot `k` until one fits, then validates it.
@@ -402,18 +551,18 @@ fn validate_slot(
     cfg: &LaunchConfig,
     terrain: &Terrain,
     k: usize,
-    seed: u64,
+    opts: &Options,
 ) -> anyhow::Result<Outcome> {
-    let slot_seed = seed
+    let slot_seed = opts
+        .seed
         .wrapping_mul(0x9e37_79b9_7f4a_7c15)
         .wrapping_add(k as u64);
     let mut sampler = PoseSampler::new(slot_seed, terrain, cfg);
     let mut opt = Optimiser::from_config(cfg);
-    let weight = simulator_weight(cfg);
     let mut rejected: BTreeMap<String, usize> = BTreeMap::new();
     for attempt in 1..=MAX_ATTEMPTS {
         let pose = sampler.next_pose();
-        match try_pose(cfg, terrain, pose, &mut opt, weight)? {
+        match try_pose(cfg, terrain, pose, &mut opt, opts.hold)? {
             Ok(mut result) => {
                 result.pose = k;
                 result.attempts = attempt;
@@ -423,11 +572,27 @@ fn validate_slot(
         }
     }
     bail!(
-        "no fitting pose in {MAX_ATTEMPTS} samples on terrain `{:?}` seed {} (rejected: {:?})",
+        "no pose fits the model in {MAX_ATTEMPTS} samples on terrain `{:?}` seed {} \
+         (rejected: {rejected:?})",
         cfg.terrain.kind,
-        cfg.terrain.seed,
-        rejected
+        cfg.terrain.seed
     )
+}
+
+/// Why a settled pose cannot be used (it is resampled), if it cannot.
+fn unusable(sim: &Simulator, chain: &Chain, sol: &Solution, cfg: &LaunchConfig) -> Option<String> {
+    match check_resting(sim, &chain.truth, &cfg.rover) {
+        // Motion is what the window measures.
+        None | Some(Unfit::Moving { .. }) => {}
+        Some(u) => return Some(u.tag().to_string()),
+    }
+    match sol.status {
+        SolveStatus::Infeasible | SolveStatus::Degenerate | SolveStatus::BadInput => {
+            Some(status_name(sol.status).to_string())
+        }
+        _ if exceeds(sol.mu, cfg.terrain.friction) => Some("needs_more_friction".into()),
+        _ => None,
+    }
 }
 
 /// One pose: `Ok(Err(reason))` when it does not fit the model and must be resampled.
@@ -436,157 +601,100 @@ fn try_pose(
     terrain: &Terrain,
     pose: Pose,
     opt: &mut Optimiser,
-    weight: f64,
+    hold: Hold,
 ) -> anyhow::Result<Result<PoseResult, String>> {
-    let mut sim = place(cfg, terrain, pose).context("building the simulated world")?;
+    // Dropped with no braked settling: the stack's torques hold it from the first tick.
+    let mut placed = cfg.clone();
+    placed.sim.settle_s = 0.0;
+    let mut sim = place(&placed, terrain, pose).context("building the simulated world")?;
     let mut chain = Chain::new(cfg);
-    // Braked, the estimator converging on the raw readings.
-    for _ in 0..ticks(BRAKE_S, cfg) {
-        chain.sense(&mut sim);
-        sim.step(None);
-    }
-    chain.sense(&mut sim);
-    if let Some(u) = check_resting(&sim, &chain.truth, &cfg.rover) {
-        return Ok(Err(u.tag().to_string()));
-    }
-    let est = if std::env::var("VTRUE").is_ok() { true_state(&chain.truth) } else { RoverState::from(&chain.state) };
+    let mut holder = Holder::new(cfg);
     opt.reset();
-    let sol = opt.solve(&est);
-    match sol.status {
-        SolveStatus::Infeasible => return Ok(Err("infeasible".into())),
-        SolveStatus::Degenerate => return Ok(Err("degenerate".into())),
-        SolveStatus::BadInput => return Ok(Err("bad_input".into())),
-        _ => {}
-    }
-    if !(sol.mu <= cfg.terrain.friction) {
-        return Ok(Err("needs_more_friction".into()));
-    }
-    let vmode: u32 = std::env::var("VMODE").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
-    let vsettle: f64 = std::env::var("VSETTLE").ok().and_then(|v| v.parse().ok()).unwrap_or(HOLD_SETTLE_S);
-    let mut ctl_cfg = cfg.clone();
-    ctl_cfg.controller.mode = rover_config::ControllerMode::Torque;
-    ctl_cfg.controller.speed_mps = 0.0;
-    let mut ctl = controller::Controller::new(&ctl_cfg);
-    let mut cmd = controller::blank_cmd();
-    let mut sol = sol;
-    let mut torques = sol.torques;
-    let dt = cfg.stack.control_dt();
-    let mut loop_step = |sim: &mut Simulator, chain: &mut Chain, opt: &mut Optimiser, sol: &mut Solution| {
-        let st = chain.state;
-        *sol = opt.solve(&RoverState::from(&st));
-        let t = sol.to_torques(st.header, 0);
-        ctl.update(&st, Some(&t), st.header.tick, dt, &mut cmd);
-        sim.step_torques(&cmd.torque_nm);
-        chain.sense(sim);
-        (cmd.torque_nm, cmd.mc_nm)
+    chain.sense(&mut sim);
+    let mut sol = opt.solve(&RoverState::from(&chain.state));
+    let mut applied = sol.torques;
+    // Landing under the optimal torques alone (the loop would integrate the landing into a
+    // position offset that takes its slow time constant to unwind), then, for the
+    // velocity-loop hold, settling with the loop.
+    let settle = match hold {
+        Hold::VelocityLoop => SETTLE_S,
+        Hold::Torques => 0.0,
     };
-    let mut mc = 0.0;
-    for _ in 0..ticks(vsettle, cfg) {
-        if vmode == 0 {
-            sim.step_torques(&torques);
-            chain.sense(&mut sim);
+    let land = ticks(LAND_S, cfg);
+    for tick in 0..land + ticks(settle, cfg) {
+        applied = if tick < land {
+            sol.torques
         } else {
-            (torques, mc) = loop_step(&mut sim, &mut chain, opt, &mut sol);
+            holder.command(&chain, &sol)
+        };
+        sim.step_torques(&applied);
+        chain.sense(&mut sim);
+        sol = opt.solve(&RoverState::from(&chain.state));
+    }
+    if let Some(reason) = unusable(&sim, &chain, &sol, cfg) {
+        return Ok(Err(reason));
+    }
+    if hold == Hold::Torques {
+        // Frozen from here on.
+        applied = sol.torques;
+        for _ in 0..ticks(FROZEN_SETTLE_S, cfg) {
+            sim.step_torques(&applied);
+            chain.sense(&mut sim);
         }
     }
-    if vmode > 0 && std::env::var("VTRACE").is_ok() {
-        eprintln!("LOOP x {:.3} mc {:.5} torques {:?} mo {:?}", pose.xy_m[0], mc, torques, sol.torques);
-    }
+
     let mut drift = DriftMeter::new(&chain.truth);
-    let n = ticks(WINDOW_S, cfg);
+    let slip0: f64 = chain.truth.wheel_slip_total_m.iter().sum();
+    let n = ticks(WINDOW_S, cfg).max(1);
+    let avg = AVERAGE_TICKS.clamp(1, n);
     let mut measured = [0.0; WHEELS];
-    let avg = AVERAGE_TICKS.min(n);
+    let mut predicted = [0.0; WHEELS];
+    let mut last = sol;
     for tick in 0..n {
-        if vmode == 2 {
-            loop_step(&mut sim, &mut chain, opt, &mut sol);
-        } else {
-            sim.step_torques(&torques);
-            chain.sense(&mut sim);
+        if hold == Hold::VelocityLoop {
+            applied = holder.command(&chain, &sol);
         }
-        let d = drift.update(&chain.truth);
-        if std::env::var("VTRACE").is_ok() && tick % 20 == 0 {
-            let t = &chain.truth;
-            eprintln!(
-                "TRACE x {:.3} y {:.3} t {tick} d {:.4}mm v {:?} w {:?} slip {:?} lat {:?} trac {:?} N {:?}",
-                pose.xy_m[0], pose.xy_m[1], d * 1e3,
-                t.velocity_mps.map(|v| (v * 1e6).round() / 1e3),
-                t.wheel_angle_rad.map(|v| (v * 1e4).round() / 1e4),
-                t.wheel_slip_total_m.map(|v| (v * 1e6).round() / 1e3),
-                t.lateral_n.map(|v| (v * 10.0).round() / 10.0),
-                t.traction_n.map(|v| (v * 10.0).round() / 10.0),
-                t.normal_n.map(|v| (v * 10.0).round() / 10.0),
-            );
+        sim.step_torques(&applied);
+        chain.sense(&mut sim);
+        drift.update(&chain.truth);
+        if hold == Hold::VelocityLoop {
+            sol = opt.solve(&RoverState::from(&chain.state));
         }
         if tick + avg >= n {
-            for (m, v) in measured.iter_mut().zip(chain.truth.normal_n) {
-                *m += v / avg as f64;
+            for i in 0..WHEELS {
+                measured[i] += chain.truth.normal_n[i] / avg as f64;
+                predicted[i] += sol.normal[i] / avg as f64;
             }
+            last = sol;
         }
     }
-    if let Some(Unfit::WheelInAir(w)) = check_resting(&sim, &chain.truth, &cfg.rover) {
-        // A wheel lifted under the held torques: the model said it carries load.
-        tracing::debug!("the {} wheel lifted under the held torques", w.name());
-    }
-    let truth_state = true_state(&chain.truth);
-    if std::env::var("VTRACE").is_ok() {
-        let t = &chain.truth;
-        if let Ok(mm) = opt.model().build(&truth_state) {
-            let mut u = [0.0; optimiser::UNKNOWNS];
-            for w in Wheel::ALL {
-                let i = w.index();
-                u[col_n(w)] = t.normal_n[i];
-                u[col_t(w)] = t.traction_n[i];
-                u[optimiser::model::col_m(w)] = torques[i];
-            }
-            u[COL_L_FRONT] = t.lateral_n[0];
-            u[COL_L_REAR] = t.lateral_n[5];
-            let res: Vec<f64> = (0..9).map(|r| {
-                let mut a = -mm.r[r];
-                for j in 0..optimiser::UNKNOWNS { a += mm.m[r][j] * u[j]; }
-                (a * 1000.0).round() / 1000.0
-            }).collect();
-            eprintln!("RESID x {:.3} {:?} torques/R {:?} lat {:?} true {:?}", pose.xy_m[0], res,
-                torques.map(|m| (m / opt.model().radius() * 100.0).round() / 100.0),
-                t.lateral_n.map(|v| (v * 10.0).round() / 10.0),
-                truth_state);
-        }
-    }
-    let predicted_true = model_normals(opt.model(), &truth_state, &torques)
-        .unwrap_or([f64::NAN; WHEELS]);
-    Ok(Ok(pose_result(
-        cfg,
-        pose,
-        &sol,
-        measured,
-        predicted_true,
-        state_error_deg(&est, &true_state(&chain.truth)),
-        drift.max_m(),
-        weight,
-    )))
-}
-
-#[allow(clippy::too_many_arguments)]
-fn pose_result(
-    cfg: &LaunchConfig,
-    pose: Pose,
-    sol: &Solution,
-    measured: [f64; WHEELS],
-    predicted_true: [f64; WHEELS],
-    state_error_deg: f64,
-    drift_m: f64,
-    weight: f64,
-) -> PoseResult {
-    let err: [f64; WHEELS] = std::array::from_fn(|i| (sol.normal[i] - measured[i]).abs() / weight);
-    let (wi, we) = err
-        .iter()
-        .enumerate()
-        .fold((0, f64::NEG_INFINITY), |(bi, be), (i, &e)| {
-            if e > be || e.is_nan() { (i, e) } else { (bi, be) }
-        });
+    let slip = chain.truth.wheel_slip_total_m.iter().sum::<f64>() - slip0;
+    let est = RoverState::from(&chain.state);
+    let truth = true_state(&chain.truth);
+    let predicted_true = model_normals(opt.model(), &truth, &applied).unwrap_or([f64::NAN; WHEELS]);
+    let w = weight(cfg);
+    let radius = cfg.rover.wheel_radius();
+    let correction = (0..WHEELS)
+        .map(|i| (applied[i] - last.torques[i]).abs() / radius)
+        .sum::<f64>()
+        / w;
+    let err: [f64; WHEELS] = std::array::from_fn(|i| (predicted[i] - measured[i]).abs() / w);
+    let wi = (0..WHEELS)
+        .max_by(|&a, &b| err[a].total_cmp(&err[b]))
+        .unwrap_or(0);
+    let worst = if err.iter().any(|e| e.is_nan()) {
+        f64::NAN
+    } else {
+        err[wi]
+    };
     let true_err = (0..WHEELS)
-        .map(|i| (predicted_true[i] - measured[i]).abs() / weight)
-        .fold(0.0, |a: f64, e| if e.is_nan() { f64::INFINITY } else { a.max(e) });
-    PoseResult {
+        .map(|i| (predicted_true[i] - measured[i]).abs() / w)
+        .fold(
+            0.0,
+            |a: f64, e| if e.is_nan() { f64::INFINITY } else { a.max(e) },
+        );
+    let (state_err, state_field) = state_error(&est, &truth);
+    Ok(Ok(PoseResult {
         pose: 0,
         terrain: format!("{:?}", cfg.terrain.kind).to_lowercase(),
         terrain_seed: cfg.terrain.seed,
@@ -594,26 +702,31 @@ fn pose_result(
         y_m: pose.xy_m[1],
         yaw_deg: pose.yaw_deg,
         attempts: 1,
-        status: status_name(sol.status).to_string(),
-        mu: sol.mu,
-        torques_nm: sol.torques,
+        status: status_name(last.status).to_string(),
+        mu: last.mu,
+        optimal_nm: last.torques,
+        applied_nm: applied,
+        hold_correction_frac_weight: correction,
         measured_n: measured,
-        predicted_n: sol.normal,
+        predicted_n: predicted,
         predicted_true_n: predicted_true,
         error_frac_weight: err,
-        worst_error_frac_weight: we,
+        worst_error_frac_weight: worst,
         worst_wheel: Wheel::ALL[wi].name(),
         worst_true_error_frac_weight: true_err,
-        state_error_deg,
-        drift_m,
-    }
+        state_error_deg: state_err,
+        state_error_field: state_field,
+        drift_m: drift.max_m(),
+        window_slip_m: slip,
+    }))
 }
 
 /// The model's normal forces for `state` with the motor torques held at `torques`: the nine
 /// force and moment equations (whole rover, bogies, fork) with `T_i = M_i / R`, solved for the
-/// six normal and two lateral forces by least squares on row-normalised equations (exact when
-/// the torques balance the state; the torques were solved for the estimated state, and the true
-/// state differs from it slightly).
+/// six normal and two lateral forces by least squares, each row scaled by its whole norm. Exact
+/// when the torques balance the state; otherwise (the true state is not quite the estimated
+/// one the torques were solved for) the imbalance stays in the force residual, mostly the x
+/// force along the slope, instead of moving the normal forces.
 pub fn model_normals(
     model: &RoverModel,
     state: &RoverState,
@@ -636,7 +749,10 @@ pub fn model_normals(
             rhs -= mm.m[r][col_t(w)] * torques[w.index()] / radius;
         }
         let row: [f64; COLS] = std::array::from_fn(|j| mm.m[r][cols[j]]);
-        let scale = row.iter().map(|x| x * x).sum::<f64>().sqrt();
+        // Scaled by the whole row (tractions included), not by its normal/lateral part alone:
+        // the x-force row hardly involves the normal forces at small contact angles, and
+        // scaling it up would let its (torque-balance) residual move them.
+        let scale = mm.m[r].iter().map(|x| x * x).sum::<f64>().sqrt();
         let s = if scale > 0.0 { 1.0 / scale } else { 1.0 };
         a[r] = row.map(|x| x * s);
         b[r] = rhs * s;
@@ -661,8 +777,9 @@ pub fn model_normals(
         for r in 0..COLS {
             if r != c {
                 let f = n[r][c] / d;
-                for j in c..=COLS {
-                    n[r][j] -= f * n[c][j];
+                let pivot = n[c];
+                for (x, p) in n[r][c..].iter_mut().zip(&pivot[c..]) {
+                    *x -= f * p;
                 }
             }
         }
@@ -676,7 +793,8 @@ pub fn render(r: &Report) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "quasi-static model vs rapier: {} poses, solver {}, link weights {}, weight {:.1} N",
+        "quasi-static model vs rapier: {} poses, solver {}, link weights {}, weight {:.1} N, held \
+         by {}",
         r.poses,
         r.solver,
         if r.include_link_weights {
@@ -684,11 +802,15 @@ pub fn render(r: &Report) -> String {
         } else {
             "neglected"
         },
-        r.weight_n
+        r.weight_n,
+        match r.hold {
+            Hold::VelocityLoop => "the torque controller (Mo + velocity loop at Vd = 0)",
+            Hold::Torques => "the optimal torques, frozen",
+        }
     );
     let _ = writeln!(
         s,
-        "{:>4} {:>6} {:>4} {:>7} {:>7} {:>7} {:>6} {:>10} {:>11} {:>10} {:>9} {:>9}",
+        "{:>4} {:>5} {:>4} {:>6} {:>6} {:>6} {:>5} {:>7} {:>11} {:>8} {:>7} {:>7} {:>8}",
         "pose",
         "kind",
         "seed",
@@ -696,16 +818,18 @@ pub fn render(r: &Report) -> String {
         "y m",
         "yaw°",
         "mu",
-        "err est %W",
+        "N err%W",
         "worst wheel",
-        "err true %W",
+        "true %W",
+        "hold %W",
         "state°",
         "drift mm"
     );
     for p in &r.per_pose {
         let _ = writeln!(
             s,
-            "{:>4} {:>6} {:>4} {:>7.3} {:>7.3} {:>7.1} {:>6.3} {:>10.2} {:>11} {:>10.2} {:>9.2} {:>9.4}",
+            "{:>4} {:>5} {:>4} {:>6.2} {:>6.2} {:>6.0} {:>5.3} {:>7.2} {:>11} {:>8.2} {:>7.2} \
+             {:>7.2} {:>8.3}",
             p.pose,
             p.terrain,
             p.terrain_seed,
@@ -716,30 +840,81 @@ pub fn render(r: &Report) -> String {
             100.0 * p.worst_error_frac_weight,
             p.worst_wheel,
             100.0 * p.worst_true_error_frac_weight,
+            100.0 * p.hold_correction_frac_weight,
             p.state_error_deg,
             p.drift_m * 1e3
         );
     }
     let _ = writeln!(
         s,
-        "worst normal force error: {:.2}% of the weight for the estimated state, {:.2}% for the \
-         true state (bound {:.0}%)",
+        "worst normal force error: {:.2}% of the weight for the estimated state (bound {:.0}%), \
+         {:.2}% for the true state",
         100.0 * r.worst_normal_error_frac_weight,
+        100.0 * r.normal_bound_frac_weight,
         100.0 * r.worst_true_state_normal_error_frac_weight,
-        100.0 * r.normal_bound_frac_weight
     );
     let _ = writeln!(
         s,
-        "worst drift: {:.4} mm in {WINDOW_S} s (bound {:.1} mm)",
+        "worst drift: {:.3} mm in {WINDOW_S} s (bound {:.1} mm)",
         r.worst_drift_m * 1e3,
         r.drift_bound_m * 1e3
     );
+    if r.hold == Hold::VelocityLoop {
+        let _ = writeln!(
+            s,
+            "velocity-loop correction to the optimal torques: median {:.2}%, worst {:.2}% of the \
+             weight",
+            100.0 * r.median_hold_correction_frac_weight,
+            100.0 * r.worst_hold_correction_frac_weight
+        );
+    }
     if r.resampled.is_empty() {
         let _ = writeln!(s, "resampled: none");
     } else {
-        let list: Vec<String> = r.resampled.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        let list: Vec<String> = r
+            .resampled
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect();
         let _ = writeln!(s, "resampled: {}", list.join(", "));
     }
     let _ = writeln!(s, "{}", if r.passed { "PASS" } else { "FAIL" });
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_model_evaluated_at_the_optimal_torques_gives_the_optimal_normal_forces() {
+        let cfg = LaunchConfig::default();
+        let mut opt = Optimiser::from_config(&cfg);
+        for state in [
+            RoverState::plane(0.0, 0.2),
+            RoverState::plane(0.3, -0.1),
+            RoverState::from_degrees([10.0, 0.0, 5.0, 0.0, -5.0, 0.0], [3.0, -2.0], 4.0, 2.0, 8.0),
+        ] {
+            let sol = opt.solve(&state);
+            let n = model_normals(opt.model(), &state, &sol.torques).unwrap();
+            for i in 0..WHEELS {
+                assert!(
+                    (n[i] - sol.normal[i]).abs() < 1e-6,
+                    "{state:?}: {n:?} vs {:?}",
+                    sol.normal
+                );
+            }
+            // Torques that do not quite balance the state (here: 2% more on every wheel) move
+            // the normal forces only by their own small effect, not through the residual.
+            let more = sol.torques.map(|m| 1.02 * m);
+            let n = model_normals(opt.model(), &state, &more).unwrap();
+            for i in 0..WHEELS {
+                assert!(
+                    (n[i] - sol.normal[i]).abs() < 0.5,
+                    "{state:?}: {n:?} vs {:?}",
+                    sol.normal
+                );
+            }
+        }
+    }
 }

@@ -144,7 +144,7 @@ impl Summary {
             .filter_map(|m| {
                 let h = &m.value["header"];
                 let (stamp, origin) = (h["stamp_ns"].as_f64()?, h["origin_ns"].as_f64()?);
-                (origin > 0.0 && stamp >= origin).then(|| (stamp - origin) * 1e-3)
+                (origin > 0.0 && stamp >= origin).then_some((stamp - origin) * 1e-3)
             })
             .collect();
         if !lat.is_empty() {

@@ -52,7 +52,12 @@ fn flat_ground_carries_the_weight_and_needs_no_friction() {
             include_link_weights: true,
         },
     );
-    let without = RoverModel::new(&r, &Model::default());
+    let without = RoverModel::new(
+        &r,
+        &Model {
+            include_link_weights: false,
+        },
+    );
     let links = r.fork_link_mass_kg + 2.0 * r.bogie_link_mass_kg;
     assert!((with.mass() - without.mass() - links).abs() < 1e-12);
     assert!((with.mass() - r.total_mass()).abs() < 1e-12);
@@ -179,7 +184,10 @@ fn pivots_at_contact_height() -> Rover {
 #[test]
 fn side_slope_3d_matches_the_hand_derived_optimum() {
     let r = pivots_at_contact_height();
-    let model = Model::default();
+    // The paper's model (no link weights), which the hand derivation below uses.
+    let model = Model {
+        include_link_weights: false,
+    };
     let roll: f64 = 10f64.to_radians();
     // Hand derivation (all γ, β, φ = 0, pitch 0, roll r; g_B = −g(0, sin r, cos r)):
     // fork: −(x_f − x_pf) N_f + (x_f − x_pf) g cos r (m_wheel + m_steer) + spring = 0;
