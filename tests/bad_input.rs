@@ -87,3 +87,45 @@ fn bad_override_is_named() {
     );
     assert!(!err.contains("panicked"), "{err}");
 }
+
+fn solve_with(text: &str, name: &str) -> (bool, String) {
+    let dir = std::env::temp_dir().join(format!("rover-badstate-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("state.json");
+    std::fs::write(&file, text).unwrap();
+    let out = rover()
+        .args(["solve", "--state"])
+        .arg(&file)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(!stderr.contains("panicked"), "panic: {stderr}");
+    (out.status.success(), stderr)
+}
+
+#[test]
+fn state_file_errors_name_the_field() {
+    let good = r#""bogie_deg": [0, 0], "fork_deg": 0, "roll_deg": 0, "pitch_deg": 0"#;
+    let (ok, err) = solve_with(
+        r#"{"contact_angles_deg": [0, 0, 0, 0, 0, 0], "bogie_deg": [0, 0], "fork_deg": 0, "roll_deg": 0}"#,
+        "missing",
+    );
+    assert!(!ok && err.contains("pitch_deg"), "{err}");
+    let (ok, err) = solve_with(
+        &format!(r#"{{"contact_angles_deg": [0, 0, 0, 0, 0], {good}}}"#),
+        "short",
+    );
+    assert!(!ok && err.contains("contact_angles_deg"), "{err}");
+    let (ok, err) = solve_with(
+        &format!(r#"{{"contact_angles_deg": [0, 0, 0, 0, 0, 170], {good}}}"#),
+        "range",
+    );
+    assert!(!ok && err.contains("contact_angles_deg"), "{err}");
+    let (ok, err) = solve_with(
+        &format!(r#"{{"contact_angles_deg": [0, 0, 0, 0, 0, 0], {good}, "extra": 1}}"#),
+        "unknown",
+    );
+    assert!(!ok && err.contains("extra"), "{err}");
+}
