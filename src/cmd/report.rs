@@ -4,6 +4,7 @@
 //! time; the controller's degraded ticks; the driver's safe-state ticks; slip per wheel and the
 //! sensor-to-motor latency. Works on a trace whose recorder was killed (every closed chunk).
 
+use crate::launcher::{chain_latencies_us, quantiles};
 use anyhow::{Context, Result};
 use recorder::Trace;
 use shm_types::{ALL_TOPICS, WHEEL_NAMES};
@@ -18,15 +19,6 @@ pub struct ReportArgs {
     /// the trace's metadata, else 0.7).
     #[arg(long)]
     friction: Option<f64>,
-}
-
-fn quantiles(mut v: Vec<f64>) -> Option<(f64, f64, f64)> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
-    Some((at(0.5), at(0.99), v[v.len() - 1]))
 }
 
 fn field(trace: &Trace, topic: &str, key: &str) -> Vec<f64> {
@@ -128,15 +120,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
             println!("  {w:<12} {:.4} m", slip[i].as_f64().unwrap_or(f64::NAN));
         }
     }
-    let lat: Vec<f64> = trace
-        .messages("rover/hw/motors")
-        .iter()
-        .filter_map(|m| {
-            let h = &m.value["header"];
-            let (s, o) = (h["stamp_ns"].as_f64()?, h["origin_ns"].as_f64()?);
-            (o > 0.0 && s >= o).then_some((s - o) * 1e-3)
-        })
-        .collect();
+    let lat = chain_latencies_us(&trace);
     if let Some((med, p99, max)) = quantiles(lat) {
         println!(
             "sensor sample to motor command: median {med:.0} µs, p99 {p99:.0} µs, max {max:.0} µs"

@@ -8,7 +8,7 @@
 mod summary;
 mod supervisor;
 
-pub use summary::Summary;
+pub use summary::{Summary, chain_latencies_us, quantiles};
 
 use crate::cmd::common::LaunchArgs;
 use anyhow::{Context, Result, bail};

@@ -138,20 +138,7 @@ impl Summary {
             self.mean_abs_torque_nm = Some(sum / n as f64);
             self.peak_abs_torque_nm = Some(peak);
         }
-        let mut lat: Vec<f64> = trace
-            .messages(shm_types::HW_MOTORS.name)
-            .iter()
-            .filter_map(|m| {
-                let h = &m.value["header"];
-                let (stamp, origin) = (h["stamp_ns"].as_f64()?, h["origin_ns"].as_f64()?);
-                (origin > 0.0 && stamp >= origin).then_some((stamp - origin) * 1e-3)
-            })
-            .collect();
-        if !lat.is_empty() {
-            lat.sort_by(f64::total_cmp);
-            let at = |q: f64| lat[((lat.len() - 1) as f64 * q).round() as usize];
-            self.latency_us = Some([at(0.5), at(0.99), lat[lat.len() - 1]]);
-        }
+        self.latency_us = quantiles(chain_latencies_us(trace)).map(|(m, p, x)| [m, p, x]);
     }
 
     /// The human-readable table.
@@ -201,4 +188,28 @@ impl Summary {
         }
         s
     }
+}
+
+/// Sensor sample to motor command latency of every tick of a trace (µs): each motor sample's
+/// stamp minus the origin stamp it carries.
+pub fn chain_latencies_us(trace: &recorder::Trace) -> Vec<f64> {
+    trace
+        .messages(shm_types::HW_MOTORS.name)
+        .iter()
+        .filter_map(|m| {
+            let h = &m.value["header"];
+            let (stamp, origin) = (h["stamp_ns"].as_f64()?, h["origin_ns"].as_f64()?);
+            (origin > 0.0 && stamp >= origin).then_some((stamp - origin) * 1e-3)
+        })
+        .collect()
+}
+
+/// (median, p99, max) of a sample, None when it is empty.
+pub fn quantiles(mut v: Vec<f64>) -> Option<(f64, f64, f64)> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+    Some((at(0.5), at(0.99), v[v.len() - 1]))
 }
