@@ -29,17 +29,8 @@ pub fn airborne_wheels(state: &State) -> u32 {
 /// A [`WheelCmd`] with zero torques.
 pub fn blank_cmd() -> WheelCmd {
     WheelCmd {
-        header: Header::default(),
-        mode: ControlMode::Torque,
         status: CommandStatus::NoState,
-        torque_nm: [0.0; WHEELS],
-        optimal_nm: [0.0; WHEELS],
-        correction_nm: [0.0; WHEELS],
-        mc_nm: 0.0,
-        speed_error_mps: 0.0,
-        wheel_setpoint_rad_s: [0.0; WHEELS],
-        sync_flags: 0,
-        reserved2: 0,
+        ..WheelCmd::default()
     }
 }
 

@@ -46,16 +46,8 @@ const CONTACT_TAU_S: f64 = 0.01;
 /// A [`State`] with everything zero, nominal contact angles and no valid bit.
 pub fn blank_state() -> State {
     State {
-        header: Header::default(),
-        contact_angle_rad: [0.0; WHEELS],
         contact_source: [ContactSource::Nominal; WHEELS],
-        bogie_rad: [0.0; 2],
-        fork_rad: 0.0,
-        roll_rad: 0.0,
-        pitch_rad: 0.0,
-        speed_mps: 0.0,
-        valid: 0,
-        rejected_wheels: 0,
+        ..State::default()
     }
 }
 

@@ -14,12 +14,8 @@ pub fn command_is_fresh(cmd_tick: u64, now: u64, deadline_periods: u64) -> bool 
 /// An [`HwMotors`] sample with zero torques, `Idle`, no command.
 pub fn blank_motors() -> HwMotors {
     HwMotors {
-        header: Header::default(),
-        state: DriverState::Idle,
-        reserved: 0,
-        torque_nm: [0.0; WHEELS],
         command_tick: u64::MAX,
-        missed_deadlines: 0,
+        ..HwMotors::default()
     }
 }
 
