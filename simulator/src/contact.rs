@@ -252,6 +252,14 @@ impl PhysicsHooks for WheelContactHook {
         } else {
             ctx.collider1
         };
+        // Heightfield contacts are built exact by `wheel_ground`.
+        if ctx
+            .colliders
+            .get(ground)
+            .is_none_or(|c| c.shape().as_heightfield().is_some())
+        {
+            return;
+        }
         let Some(rb) = ctx.bodies.get(body) else {
             return;
         };

@@ -77,11 +77,14 @@
 //! - **Ground shapes**: flat ground and slopes are exact half-spaces (parry's half-space vs
 //!   cylinder contact is analytic: the rim line, no GJK); profiles are triangle strips through
 //!   their vertices; 3D terrains are heightfields. `FIX_INTERNAL_EDGES` on meshes/heightfields.
+//! - **Wheel–heightfield contacts** ([`wheel_ground`]): analytic rim–face, rim–edge and
+//!   rim–vertex contacts in place of parry's GJK against every triangle under a wheel (4.5×
+//!   faster on type 2; same validation errors and tactile accuracy).
 //! - **Exact wheel contacts** ([`contact::WheelContactHook`]): parry's cylinder–triangle contacts
 //!   come from GJK on the curved rim, whose points are off by up to ~0.5° of arc; as solver lever
 //!   arms they give a resting wheel a spurious torque comparable to its rolling resistance (the
-//!   rover creeps). The hook rebuilds each face contact from the rim geometry and the exact face
-//!   plane; edge contacts (step corners) keep parry's points.
+//!   rover creeps). On meshes, half-spaces and boxes the hook rebuilds each face contact from the
+//!   rim geometry and the exact face plane; edge contacts (step corners) keep parry's points.
 //! - **Contacts**: Coulomb friction model (one friction cone per point, so per-point friction
 //!   impulses are exact), friction also in the solver's bias pass (without it, joint position
 //!   corrections drag friction-locked wheels and leave internal lateral preloads near µN),
@@ -91,8 +94,8 @@
 //! - **Costs** (this 2-core machine, default config, varying with the machine's load): ≈ 95–130
 //!   µs per physics step on flat, slope and type-1 ground (8–10× real time for the simulator
 //!   alone at 1 kHz/8 iterations; 4 iterations take ≈ 65 % of that, 2 iterations ≈ 45 %);
-//!   heightfields cost ≈ 0.9 ms per step at 2 cm spacing (parry runs GJK against every triangle
-//!   under each wheel), ≈ 0.35–0.45 ms at 4 cm. See [`perf`].
+//!   heightfields ≈ 150–170 µs at 2 cm spacing with [`wheel_ground`] (0.7–0.9 ms with parry's
+//!   GJK against every triangle under each wheel). See [`perf`].
 //!
 //! # Tactile estimator
 //! The sensors emulate a tyre: each contact point's normal force is shared by the two nearest
@@ -110,6 +113,7 @@ pub mod rover;
 mod sim;
 pub mod terrain;
 pub mod validate;
+pub mod wheel_ground;
 
 pub use error::SimError;
 pub use preview::{PreviewInfo, preview};

@@ -177,6 +177,7 @@ impl Simulator {
         let geom = Geometry::new(&r);
 
         let mut world = PhysicsWorld::new();
+        world.narrow_phase = NarrowPhase::with_query_dispatcher(crate::wheel_ground::dispatcher());
         world.gravity = Vector::new(0.0, 0.0, -GRAVITY as Real);
         let ip = &mut world.integration_parameters;
         ip.dt = dt as Real;

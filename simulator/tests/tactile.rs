@@ -105,17 +105,19 @@ fn tactile_angles_match_the_truth_on_slopes() {
     assert!(light < 7 * 30 * 2, "most wheels must be loaded");
 }
 
-#[test]
-fn tactile_angle_matches_the_truth_against_a_step_edge() {
-    // A 4 cm step 2.5 cm ahead of the front wheel: driven gently into it, the front wheel rests
-    // on the ground and against the edge at once.
+/// Drives the rover gently into a 4 cm step at x = 0.40 m described by `file` and returns the
+/// worst tactile error of the front wheel (degrees) while it rests on the ground and against
+/// the edge at once.
+fn step_edge_error(kind: TerrainKind, name: &str, contents: &str) -> f64 {
     let dir = std::env::temp_dir().join(format!("simulator-tactile-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("step.csv");
-    std::fs::write(&file, "x,z\n-1,0\n0.40,0\n0.401,0.04\n5,0.04\n").unwrap();
+    let file = dir.join(name);
+    std::fs::write(&file, contents).unwrap();
     let mut cfg = LaunchConfig::default();
-    cfg.terrain.kind = TerrainKind::Profile;
+    cfg.terrain.kind = kind;
     cfg.terrain.file = file.display().to_string();
+    cfg.terrain.spacing_m = 0.02;
+    cfg.terrain.origin_m = [-1.0, -1.0];
     cfg.sim.settle_s = 0.5;
     let mut sim = Simulator::new(&cfg).unwrap();
     let (mut hw, mut t) = (blank_hw_sensors(), blank_truth());
@@ -130,20 +132,49 @@ fn tactile_angle_matches_the_truth_against_a_step_edge() {
         if k > 150 {
             assert!(
                 t.wheel_center_m[front][0] < 0.40,
-                "the front wheel climbed the step"
+                "{kind:?}: the front wheel climbed the step"
             );
             // Against the edge and on the ground: the mean angle lies between the two.
             assert!(
                 truth > 10f64.to_radians() && truth < 55f64.to_radians(),
-                "angle {truth}"
+                "{kind:?}: angle {truth}"
             );
             let est = tactile_angle(&hw, &t, front, &cfg.sensors).unwrap();
             let e = wrap(est - truth).to_degrees();
             worst = worst.max(e.abs());
-            assert!(e.abs() < 2.0, "tick {k}: tactile {est}, truth {truth}");
             checked += 1;
         }
     }
     assert!(checked > 100);
-    eprintln!("worst tactile error at the step: {worst:.3}°");
+    eprintln!("{kind:?}: worst tactile error at the step: {worst:.3}°");
+    worst
+}
+
+#[test]
+fn tactile_angle_matches_the_truth_against_a_step_edge() {
+    // A vertical step in a profile: the wheel touches the ground and the step's corner.
+    let e = step_edge_error(
+        TerrainKind::Profile,
+        "step.csv",
+        "x,z\n-1,0\n0.40,0\n0.401,0.04\n5,0.04\n",
+    );
+    assert!(e < 2.0, "profile step: {e}°");
+}
+
+#[test]
+fn tactile_angle_matches_the_truth_against_a_heightfield_step() {
+    // The same step on a 2 cm grid (a 63° ramp from x = 0.38 to 0.40): the wheel touches the
+    // ground and the ramp's top edge, which the heightfield contacts find analytically.
+    let row: Vec<&str> = (0..150)
+        .map(|k| {
+            if -1.0 + 0.02 * k as f64 >= 0.399 {
+                "0.04"
+            } else {
+                "0"
+            }
+        })
+        .collect();
+    let grid = format!("{}\n", vec![row.join(","); 100].join("\n"));
+    let e = step_edge_error(TerrainKind::Heightmap, "step-grid.csv", &grid);
+    assert!(e < 2.0, "heightfield step: {e}°");
 }

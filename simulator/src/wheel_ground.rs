@@ -1,0 +1,671 @@
+//! Analytic wheel–heightfield contacts, in place of parry's GJK against every triangle.
+//!
+//! parry finds cylinder–heightfield contacts by running GJK/EPA between the wheel and each
+//! triangle under it (~70 triangles per wheel on a 2 cm grid), which made a type-2 physics step
+//! cost ~0.7 ms (now ~0.15 ms, most of it the solver). The wheel is a cylinder and the ground a triangulated height grid, so the
+//! contacts have closed forms:
+//! - **Faces**: for a triangle with upward normal n, the wheel's lowest points along n form the
+//!   rim line `c − R·u + t·a`, t ∈ [−w/2, w/2] (u: n projected off the axle a). That line clipped
+//!   to the triangle's prism gives up to two contact points, exact on the rim with the exact face
+//!   normal and distance.
+//! - **Edges**: a grid edge that is convex towards the wheel (both triangles' far corners below it
+//!   along the normal) touches the rim at its point closest to the axle, with the radial
+//!   normal; an edge along the axle touches across the tread (two points).
+//! - **Vertices**: a grid vertex strictly above all its neighbours along the direction to its
+//!   closest wheel point (the tip of a bump, a step's corner) touches with that direction.
+//!
+//! Faces, edges and vertices split the directions between them (a flat patch yields face
+//! contacts only), so no contact is found twice. Contacts with the wheel's flat sides come only
+//! from vertices. Grids with removed or zigzag cells are left to parry.
+//!
+//! Each contact set is its own manifold keyed like parry's (triangle id; vertices tagged with
+//! [`VERTEX_TAG`]), so rapier warm-starts contacts that persist from step to step.
+
+use rapier3d::parry::bounding_volume::BoundingVolume;
+use rapier3d::parry::query::details::NormalConstraints;
+use rapier3d::parry::query::{
+    ClosestPoints, Contact, ContactManifoldsWorkspace, DefaultQueryDispatcher,
+    NonlinearRigidMotion, PersistentQueryDispatcher, QueryDispatcher, QueryDispatcherChain,
+    ShapeCastHit, ShapeCastOptions, TrackedContact, Unsupported,
+};
+use rapier3d::parry::query::{ShapeDistance, ShapeIntersection};
+use rapier3d::parry::shape::{Cylinder, HeightField, PackedFeatureId, Shape};
+use rapier3d::prelude::*;
+
+/// Subshape ids at or above this tag are grid vertices (`tag | vertex index`), below it triangles.
+pub const VERTEX_TAG: u32 = 1 << 31;
+/// A neighbour counts as higher than a vertex along a direction only beyond this (m).
+const SUMMIT_TOLERANCE_M: Real = 1e-6;
+
+/// Handles cylinder–heightfield contact manifolds; every other query is left to the next
+/// dispatcher of the chain.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WheelGroundDispatcher;
+
+/// The dispatcher the simulator's narrow phase uses: wheel–heightfield contacts here, the rest
+/// parry's.
+pub fn dispatcher() -> QueryDispatcherChain<WheelGroundDispatcher, DefaultQueryDispatcher> {
+    WheelGroundDispatcher.chain(DefaultQueryDispatcher)
+}
+
+impl QueryDispatcher for WheelGroundDispatcher {
+    fn intersection_test(
+        &self,
+        _: &Pose,
+        _: &dyn Shape,
+        _: &dyn Shape,
+    ) -> Result<ShapeIntersection, Unsupported> {
+        Err(Unsupported)
+    }
+
+    fn distance(
+        &self,
+        _: &Pose,
+        _: &dyn Shape,
+        _: &dyn Shape,
+    ) -> Result<ShapeDistance, Unsupported> {
+        Err(Unsupported)
+    }
+
+    fn contact(
+        &self,
+        _: &Pose,
+        _: &dyn Shape,
+        _: &dyn Shape,
+        _: Real,
+    ) -> Result<Option<Contact>, Unsupported> {
+        Err(Unsupported)
+    }
+
+    fn closest_points(
+        &self,
+        _: &Pose,
+        _: &dyn Shape,
+        _: &dyn Shape,
+        _: Real,
+    ) -> Result<ClosestPoints, Unsupported> {
+        Err(Unsupported)
+    }
+
+    fn cast_shapes(
+        &self,
+        _: &Pose,
+        _: Vector,
+        _: &dyn Shape,
+        _: &dyn Shape,
+        _: ShapeCastOptions,
+    ) -> Result<Option<ShapeCastHit>, Unsupported> {
+        Err(Unsupported)
+    }
+
+    fn cast_shapes_nonlinear(
+        &self,
+        _: &NonlinearRigidMotion,
+        _: &dyn Shape,
+        _: &NonlinearRigidMotion,
+        _: &dyn Shape,
+        _: Real,
+        _: Real,
+        _: bool,
+    ) -> Result<Option<ShapeCastHit>, Unsupported> {
+        Err(Unsupported)
+    }
+}
+
+impl PersistentQueryDispatcher<ContactManifoldData, ContactData> for WheelGroundDispatcher {
+    fn contact_manifolds(
+        &self,
+        pos12: &Pose,
+        g1: &dyn Shape,
+        g2: &dyn Shape,
+        prediction: Real,
+        manifolds: &mut Vec<ContactManifold>,
+        _workspace: &mut Option<ContactManifoldsWorkspace>,
+    ) -> Result<(), Unsupported> {
+        if let (Some(hf), Some(cyl)) = (g1.as_heightfield(), g2.as_cylinder()) {
+            wheel_on_grid(hf, cyl, pos12, prediction, manifolds, false)
+        } else if let (Some(cyl), Some(hf)) = (g1.as_cylinder(), g2.as_heightfield()) {
+            wheel_on_grid(hf, cyl, &pos12.inverse(), prediction, manifolds, true)
+        } else {
+            Err(Unsupported)
+        }
+    }
+
+    fn contact_manifold_convex_convex(
+        &self,
+        _: &Pose,
+        _: &dyn Shape,
+        _: &dyn Shape,
+        _: Option<&dyn NormalConstraints>,
+        _: Option<&dyn NormalConstraints>,
+        _: Real,
+        _: &mut ContactManifold,
+    ) -> Result<(), Unsupported> {
+        Err(Unsupported)
+    }
+}
+
+/// One contact in the heightfield's frame: the ground point, the wheel point and the signed
+/// distance along the manifold's normal.
+#[derive(Debug, Clone, Copy)]
+struct Touch {
+    ground: Vector,
+    wheel: Vector,
+    dist: Real,
+}
+
+/// The manifolds of one pair under construction, carrying over the warm-start data of contacts
+/// that persist from the previous step.
+struct Manifolds<'a> {
+    old: Vec<ContactManifold>,
+    out: &'a mut Vec<ContactManifold>,
+    pose: &'a Pose,
+    flipped: bool,
+}
+
+impl Manifolds<'_> {
+    fn emit(&mut self, subshape: u32, n: Vector, touches: &[Touch]) {
+        let (s1, s2) = if self.flipped {
+            (0, subshape)
+        } else {
+            (subshape, 0)
+        };
+        let fresh = || ContactManifold::with_data(s1, s2, ContactManifoldData::default());
+        let mut m = match self
+            .old
+            .iter()
+            .position(|m| m.subshape1 == s1 && m.subshape2 == s2)
+        {
+            Some(k) => std::mem::replace(&mut self.old[k], fresh()),
+            None => fresh(),
+        };
+        let previous = std::mem::take(&mut m.points);
+        let n_wheel = self.pose.rotation.inverse() * -n;
+        (m.local_n1, m.local_n2) = if self.flipped {
+            (n_wheel, n)
+        } else {
+            (n, n_wheel)
+        };
+        for (k, t) in touches.iter().enumerate() {
+            m.points.push(TrackedContact::flipped(
+                t.ground,
+                self.pose.inverse_transform_point(t.wheel),
+                PackedFeatureId::face(0),
+                PackedFeatureId::vertex(k as u32),
+                t.dist,
+                self.flipped,
+            ));
+        }
+        m.match_contacts(&previous);
+        self.out.push(m);
+    }
+}
+
+/// Subshape ids of edges: `EDGE_TAG | 3·vertex + kind` (0: along rows, 1: along columns,
+/// 2: the cell's diagonal).
+pub const EDGE_TAG: u32 = 1 << 30;
+
+/// The heightfield's vertices in its own frame, with the standard split of each cell into
+/// `[p00, p10, p01]` and `[p10, p11, p01]` (diagonal from (i+1, j) to (i, j+1)).
+struct Grid<'a> {
+    hf: &'a HeightField,
+    rows: usize,
+    cols: usize,
+}
+
+impl Grid<'_> {
+    fn at(&self, i: isize, j: isize) -> Option<Vector> {
+        let (rows, cols) = (self.rows as isize, self.cols as isize);
+        ((0..rows).contains(&i) && (0..cols).contains(&j)).then(|| {
+            let (i, j) = (i as usize, j as usize);
+            Vector::new(
+                self.hf.x_at(j),
+                self.hf.heights()[(i, j)] * self.hf.scale().y,
+                self.hf.z_at(i),
+            )
+        })
+    }
+
+    /// Vertex indices along one axis whose coordinate is within one cell of `[lo, hi]`.
+    fn span(lo: Real, hi: Real, vertices: usize, extent: Real) -> std::ops::Range<isize> {
+        let cells = (vertices - 1) as Real;
+        let index = |x: Real| (x / extent + 0.5) * cells;
+        let first = (index(lo).floor() as isize).max(0);
+        let last = (index(hi).ceil() as isize).min(vertices as isize - 1);
+        first..last + 1
+    }
+}
+
+/// Whether every point of `others` lies strictly below `p` along `n`.
+fn strict_summit(p: Vector, n: Vector, others: impl IntoIterator<Item = Option<Vector>>) -> bool {
+    others
+        .into_iter()
+        .flatten()
+        .all(|w| (w - p).dot(n) < -SUMMIT_TOLERANCE_M)
+}
+
+/// Builds the manifolds of a wheel (`pose`: cylinder in the heightfield's frame) on a grid.
+/// Grids with removed or zigzag cells are left to parry.
+fn wheel_on_grid(
+    hf: &HeightField,
+    cyl: &Cylinder,
+    pose: &Pose,
+    prediction: Real,
+    manifolds: &mut Vec<ContactManifold>,
+    flipped: bool,
+) -> Result<(), Unsupported> {
+    let wheel = Wheel {
+        c: pose.translation,
+        a: (pose.rotation * Vector::Y).normalize(),
+        r: cyl.radius,
+        h: cyl.half_height,
+    };
+    let aabb = cyl.compute_aabb(pose).loosened(prediction);
+    let g = Grid {
+        hf,
+        rows: hf.nrows() + 1,
+        cols: hf.ncols() + 1,
+    };
+    let rows = Grid::span(aabb.mins.z, aabb.maxs.z, g.rows, hf.scale().z);
+    let cols = Grid::span(aabb.mins.x, aabb.maxs.x, g.cols, hf.scale().x);
+    let statuses = hf.cells_statuses();
+    for i in rows.start..(rows.end - 1) {
+        for j in cols.start..(cols.end - 1) {
+            if !statuses[(i as usize, j as usize)].is_empty() {
+                return Err(Unsupported);
+            }
+        }
+    }
+    let mut m = Manifolds {
+        old: std::mem::take(manifolds),
+        out: manifolds,
+        pose,
+        flipped,
+    };
+    let vid = |i: isize, j: isize| (i as usize + j as usize * g.rows) as u32;
+
+    for i in rows.clone() {
+        for j in cols.clone() {
+            let Some(p00) = g.at(i, j) else { continue };
+            // The two triangles of cell (i, j).
+            if let (Some(p10), Some(p01), Some(p11)) =
+                (g.at(i + 1, j), g.at(i, j + 1), g.at(i + 1, j + 1))
+            {
+                for (k, tri) in [[p00, p10, p01], [p10, p11, p01]].into_iter().enumerate() {
+                    if let Some((n, t, count)) = wheel.on_face(tri, prediction) {
+                        m.emit(2 * vid(i, j) + k as u32, n, &t[..count]);
+                    }
+                }
+            }
+            // Convex edges from (i, j): along rows, along columns, and the cell's diagonal; each
+            // with the far corners of its two triangles.
+            let edges = [
+                (
+                    Some(p00),
+                    g.at(i + 1, j),
+                    [g.at(i, j + 1), g.at(i + 1, j - 1)],
+                ),
+                (
+                    Some(p00),
+                    g.at(i, j + 1),
+                    [g.at(i + 1, j), g.at(i - 1, j + 1)],
+                ),
+                (
+                    g.at(i + 1, j),
+                    g.at(i, j + 1),
+                    [Some(p00), g.at(i + 1, j + 1)],
+                ),
+            ];
+            for (kind, (a, b, far)) in edges.into_iter().enumerate() {
+                let Some((n, t, count)) =
+                    a.zip(b).and_then(|(a, b)| wheel.on_edge(a, b, prediction))
+                else {
+                    continue;
+                };
+                if strict_summit(t[0].ground, n, far) {
+                    m.emit(EDGE_TAG | (3 * vid(i, j) + kind as u32), n, &t[..count]);
+                }
+            }
+            // The vertex itself, if it is a strict summit towards the wheel.
+            if let Some((n, t)) = wheel.on_point(p00, prediction) {
+                let around = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, -1), (-1, 1)]
+                    .map(|(di, dj)| g.at(i + di, j + dj));
+                if strict_summit(p00, n, around) {
+                    m.emit(VERTEX_TAG | vid(i, j), n, &[t]);
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A wheel in the heightfield's frame: centre, unit axle, radius, half-width.
+#[derive(Debug, Clone, Copy)]
+struct Wheel {
+    c: Vector,
+    a: Vector,
+    r: Real,
+    h: Real,
+}
+
+impl Wheel {
+    /// The unit vector across the axle towards `n` (any one if `n` is along the axle).
+    fn across(&self, n: Vector) -> Vector {
+        let w = n - self.a * n.dot(self.a);
+        let l = w.length();
+        if l > 1e-6 {
+            w / l
+        } else {
+            self.a.any_orthonormal_vector()
+        }
+    }
+
+    /// Contacts with the triangle `v` (any winding): its upward normal and up to two points of the
+    /// rim line inside its prism within `prediction` of its plane.
+    fn on_face(&self, v: [Vector; 3], prediction: Real) -> Option<(Vector, [Touch; 2], usize)> {
+        let mut n = (v[1] - v[0]).cross(v[2] - v[0]);
+        if n.y < 0.0 {
+            n = -n;
+        }
+        let n = n.try_normalize()?;
+        let base = self.c - self.across(n) * self.r;
+        let slope = n.dot(self.a);
+        let d0 = n.dot(base - v[0]);
+        if d0 - self.h * slope.abs() > prediction {
+            return None;
+        }
+        // Clip t ∈ [−h, h] of base + t·a to the triangle's prism: inside every edge's half-plane.
+        let (mut lo, mut hi) = (-self.h, self.h);
+        for k in 0..3 {
+            let (p, q) = (v[k], v[(k + 1) % 3]);
+            let mut inward = n.cross(q - p);
+            if inward.dot(v[(k + 2) % 3] - p) < 0.0 {
+                inward = -inward;
+            }
+            let (s0, s1) = (inward.dot(base - p), inward.dot(self.a));
+            if s1.abs() < 1e-12 {
+                if s0 < 0.0 {
+                    return None;
+                }
+            } else if s1 > 0.0 {
+                lo = lo.max(-s0 / s1);
+            } else {
+                hi = hi.min(-s0 / s1);
+            }
+            if lo > hi {
+                return None;
+            }
+        }
+        let touch = |t: Real| {
+            let wheel = base + self.a * t;
+            let dist = d0 + slope * t;
+            Touch {
+                ground: wheel - n * dist,
+                wheel,
+                dist,
+            }
+        };
+        let mut out = [touch(lo), touch(hi)];
+        let mut count = if hi - lo > 1e-5 { 2 } else { 1 };
+        if out[0].dist > prediction {
+            out[0] = out[1];
+            count -= 1;
+        } else if count == 2 && out[1].dist > prediction {
+            count = 1;
+        }
+        (count > 0 && out[0].dist <= prediction).then_some((n, out, count))
+    }
+
+    /// Contacts of the ground edge `q0`–`q1` with the rim within `prediction`: the normal from the
+    /// edge towards the axle and the edge's closest point to the axle (both ends of the part
+    /// under the tread for an edge along the axle). `None` when the closest point is an end of
+    /// the edge (a vertex's business) or the edge passes beside the wheel.
+    fn on_edge(
+        &self,
+        q0: Vector,
+        q1: Vector,
+        prediction: Real,
+    ) -> Option<(Vector, [Touch; 2], usize)> {
+        let d = q1 - q0;
+        let w0 = q0 - self.c;
+        let (y0, dy) = (w0.dot(self.a), d.dot(self.a));
+        // Part of the edge within the tread: |y0 + s·dy| ≤ h.
+        let (mut lo, mut hi): (Real, Real) = (0.0, 1.0);
+        if dy.abs() < 1e-9 {
+            if y0.abs() > self.h {
+                return None;
+            }
+        } else {
+            let (s0, s1) = ((-self.h - y0) / dy, (self.h - y0) / dy);
+            lo = lo.max(s0.min(s1));
+            hi = hi.min(s0.max(s1));
+            if lo > hi {
+                return None;
+            }
+        }
+        let d_perp = d - self.a * dy;
+        let w_perp = w0 - self.a * y0;
+        let dd = d_perp.length_squared();
+        let touch = |s: Real| {
+            let q = q0 + d * s;
+            let radial = (q - self.c) - self.a * (q - self.c).dot(self.a);
+            let rho = radial.length();
+            let out = radial / rho.max(1e-9);
+            let wheel = self.c + self.a * (q - self.c).dot(self.a) + out * self.r;
+            (
+                -out,
+                Touch {
+                    ground: q,
+                    wheel,
+                    dist: rho - self.r,
+                },
+            )
+        };
+        let (n, first, second) = if dd < 2.5e-3 * d.length_squared() {
+            // Along the axle (within ~3°): a line contact across the tread.
+            let (n, a) = touch(lo);
+            (n, a, Some(touch(hi).1))
+        } else {
+            let s = (-w_perp.dot(d_perp) / dd).clamp(lo, hi);
+            if s <= 0.0 || s >= 1.0 {
+                return None;
+            }
+            let (n, a) = touch(s);
+            (n, a, None)
+        };
+        let mut out = [first, first];
+        let mut count = 0;
+        for t in std::iter::once(first).chain(second) {
+            if t.dist <= prediction {
+                out[count] = t;
+                count += 1;
+            }
+        }
+        (count > 0).then_some((n, out, count))
+    }
+
+    /// The contact of a ground point with the wheel within `prediction`: the normal from the
+    /// point towards the wheel and the touch.
+    fn on_point(&self, p: Vector, prediction: Real) -> Option<(Vector, Touch)> {
+        let q = p - self.c;
+        let y = q.dot(self.a);
+        let radial = q - self.a * y;
+        let rho = radial.length();
+        let out = if rho > 1e-9 {
+            radial / rho
+        } else {
+            self.across(-Vector::Y)
+        };
+        if y.abs() <= self.h && rho <= self.r {
+            // Inside the wheel: leave through the nearer of the rim and the flat side.
+            let (depth_rim, depth_side) = (self.r - rho, self.h - y.abs());
+            let (m, wheel) = if depth_rim <= depth_side {
+                (out, self.c + self.a * y + out * self.r)
+            } else {
+                let side = self.a * y.signum();
+                (side, p + side * depth_side)
+            };
+            let dist = -depth_rim.min(depth_side);
+            return Some((
+                -m,
+                Touch {
+                    ground: p,
+                    wheel,
+                    dist,
+                },
+            ));
+        }
+        let wheel = self.c + self.a * y.clamp(-self.h, self.h) + out * rho.min(self.r);
+        let gap = p - wheel;
+        let dist = gap.length();
+        if dist > prediction || dist < 1e-9 {
+            return None;
+        }
+        Some((
+            -gap / dist,
+            Touch {
+                ground: p,
+                wheel,
+                dist,
+            },
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wheel_at(c: Vector) -> Wheel {
+        Wheel {
+            c,
+            a: Vector::Z,
+            r: 0.075,
+            h: 0.025,
+        }
+    }
+
+    #[test]
+    fn wheel_resting_on_a_flat_triangle_touches_along_its_rim_line() {
+        // Heightfield frame: y up; the wheel axle along z, centre 1 mm above the radius.
+        let w = wheel_at(Vector::new(0.0, 0.076, 0.0));
+        let tri = [
+            Vector::new(-0.1, 0.0, -0.1),
+            Vector::new(0.1, 0.0, -0.1),
+            Vector::new(0.0, 0.0, 0.2),
+        ];
+        let (n, t, count) = w.on_face(tri, 0.005).unwrap();
+        assert!((n - Vector::Y).length() < 1e-6);
+        assert_eq!(count, 2);
+        for p in &t {
+            assert!((p.dist - 0.001).abs() < 1e-6);
+            assert!(p.ground.y.abs() < 1e-6 && p.ground.x.abs() < 1e-6);
+        }
+        assert!((t[0].ground.z - t[1].ground.z).abs() > 0.049);
+        // 6 mm above: outside the prediction.
+        assert!(
+            wheel_at(Vector::new(0.0, 0.081, 0.0))
+                .on_face(tri, 0.005)
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn a_triangle_beside_the_rim_line_gives_no_face_contact() {
+        let w = wheel_at(Vector::new(0.0, 0.075, 0.0));
+        let tri = [
+            Vector::new(0.01, 0.0, -0.1),
+            Vector::new(0.05, 0.0, -0.1),
+            Vector::new(0.03, 0.0, 0.1),
+        ];
+        assert!(w.on_face(tri, 0.005).is_none());
+    }
+
+    #[test]
+    fn a_sloped_face_touches_the_rim_point_facing_it() {
+        let s = 20f32.to_radians();
+        // Plane through the origin with normal (−sin s, cos s, 0).
+        let n = Vector::new(-s.sin(), s.cos(), 0.0);
+        let w = wheel_at(n * 0.075);
+        let along = Vector::new(s.cos(), s.sin(), 0.0);
+        let tri = [
+            -along * 0.2 - Vector::Z * 0.2,
+            along * 0.2 - Vector::Z * 0.2,
+            Vector::Z * 0.2,
+        ];
+        let (got, t, _) = w.on_face(tri, 0.005).unwrap();
+        assert!((got - n).length() < 1e-5);
+        assert!(t[0].dist.abs() < 1e-6 && t[0].ground.x.abs() < 1e-5);
+    }
+
+    #[test]
+    fn a_crest_under_the_wheel_is_an_edge_contact_where_no_face_touches() {
+        // Two faces falling away at 20° from a crest line running obliquely under the axle.
+        let w = wheel_at(Vector::new(0.0, 0.0745, 0.0));
+        let s = 20f32.to_radians();
+        let crest = Vector::new(0.3, 0.0, 1.0).normalize();
+        let across = Vector::Y.cross(crest).normalize();
+        let down = |side: f32| (across * side * s.cos() - Vector::Y * s.sin()) * 0.1;
+        let (q0, q1) = (-crest * 0.1, crest * 0.1);
+        for side in [1.0, -1.0] {
+            assert!(w.on_face([q0, q1, down(side)], 0.005).is_none());
+        }
+        let (n, t, count) = w.on_edge(q0, q1, 0.005).unwrap();
+        assert_eq!(count, 1);
+        assert!((n - Vector::Y).length() < 1e-4, "normal {n}");
+        assert!(
+            (t[0].dist + 0.0005).abs() < 1e-5,
+            "0.5 mm deep: {}",
+            t[0].dist
+        );
+        assert!(
+            t[0].ground.length() < 1e-4,
+            "under the axle: {}",
+            t[0].ground
+        );
+        // The far corners of both faces lie below the crest along the normal: a convex edge.
+        assert!(strict_summit(
+            t[0].ground,
+            n,
+            [Some(down(1.0)), Some(down(-1.0))]
+        ));
+    }
+
+    #[test]
+    fn a_crest_along_the_axle_is_a_line_contact_across_the_tread() {
+        let w = wheel_at(Vector::new(0.0, 0.075, 0.0));
+        let (n, t, count) = w
+            .on_edge(
+                Vector::new(0.0, 0.0, -0.1),
+                Vector::new(0.0, 0.0, 0.1),
+                0.005,
+            )
+            .unwrap();
+        assert_eq!(count, 2);
+        assert!((n - Vector::Y).length() < 1e-6);
+        assert!((t[0].ground.z + 0.025).abs() < 1e-6 && (t[1].ground.z - 0.025).abs() < 1e-6);
+        // An edge whose closest point to the axle is its end is left to the vertex.
+        let end = w.on_edge(
+            Vector::new(0.01, 0.0, 0.0),
+            Vector::new(0.1, 0.0, 0.0),
+            0.005,
+        );
+        assert!(end.is_none());
+    }
+
+    #[test]
+    fn a_step_corner_is_a_vertex_contact_along_the_radius() {
+        // Wheel against the corner of a step ahead of it, 30° up from straight ahead-down.
+        let g = 60f32.to_radians();
+        let w = wheel_at(Vector::ZERO);
+        let corner = Vector::new(g.sin(), -g.cos(), 0.0) * 0.074;
+        let (n, t) = w.on_point(corner, 0.005).unwrap();
+        assert!(
+            (t.dist + 0.001).abs() < 1e-6,
+            "penetration 1 mm: {}",
+            t.dist
+        );
+        assert!((n + corner.normalize()).length() < 1e-5);
+        assert!(w.on_point(corner * 1.1, 0.005).is_none());
+    }
+}
