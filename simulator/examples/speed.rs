@@ -1,6 +1,6 @@
 //! Times the simulator alone (no IPC) on a terrain kind.
 //!
-//! `cargo run --release -p simulator --example speed -- [flat|slope|type1|type2] [SECONDS] [SPACING_M]`
+//! `cargo run --release -p simulator --example speed -- [flat|slope|type1|type2] [SECONDS] [SPACING_M] [PHYSICS_HZ] [SOLVER_ITERATIONS]`
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let mut cfg = rover_config::LaunchConfig::default();
@@ -14,6 +14,12 @@ fn main() {
     let secs: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10.0);
     if let Some(sp) = args.get(3).and_then(|s| s.parse().ok()) {
         cfg.terrain.spacing_m = sp;
+    }
+    if let Some(hz) = args.get(4).and_then(|s| s.parse().ok()) {
+        cfg.stack.physics_hz = hz;
+    }
+    if let Some(n) = args.get(5).and_then(|s| s.parse().ok()) {
+        cfg.sim.solver_iterations = n;
     }
     match simulator::perf::measure_speed(&cfg, secs) {
         Ok(r) => println!("{:?}: {r:#?}", cfg.terrain.kind),

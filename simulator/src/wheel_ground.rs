@@ -21,7 +21,7 @@
 //! Each contact set is its own manifold keyed like parry's (triangle id; vertices tagged with
 //! [`VERTEX_TAG`]), so rapier warm-starts contacts that persist from step to step.
 
-use rapier3d::parry::bounding_volume::BoundingVolume;
+use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 use rapier3d::parry::query::details::NormalConstraints;
 use rapier3d::parry::query::{
     ClosestPoints, Contact, ContactManifoldsWorkspace, DefaultQueryDispatcher,
@@ -179,7 +179,12 @@ impl Manifolds<'_> {
             Some(k) => std::mem::replace(&mut self.old[k], fresh()),
             None => fresh(),
         };
-        let previous = std::mem::take(&mut m.points);
+        // Point k keeps feature id k from step to step: it inherits the old point k's warm start.
+        let mut warm = [None; 2];
+        for (w, p) in warm.iter_mut().zip(&m.points) {
+            *w = Some(p.data);
+        }
+        m.points.clear();
         let n_wheel = self.pose.rotation.inverse() * -n;
         (m.local_n1, m.local_n2) = if self.flipped {
             (n_wheel, n)
@@ -187,16 +192,19 @@ impl Manifolds<'_> {
             (n, n_wheel)
         };
         for (k, t) in touches.iter().enumerate() {
-            m.points.push(TrackedContact::flipped(
+            let mut p = TrackedContact::flipped(
                 t.ground,
                 self.pose.inverse_transform_point(t.wheel),
                 PackedFeatureId::face(0),
                 PackedFeatureId::vertex(k as u32),
                 t.dist,
                 self.flipped,
-            ));
+            );
+            if let Some(Some(data)) = warm.get(k) {
+                p.data = *data;
+            }
+            m.points.push(p);
         }
-        m.match_contacts(&previous);
         self.out.push(m);
     }
 }
@@ -205,34 +213,82 @@ impl Manifolds<'_> {
 /// 2: the cell's diagonal).
 pub const EDGE_TAG: u32 = 1 << 30;
 
-/// The heightfield's vertices in its own frame, with the standard split of each cell into
-/// `[p00, p10, p01]` and `[p10, p11, p01]` (diagonal from (i+1, j) to (i, j+1)).
-struct Grid<'a> {
-    hf: &'a HeightField,
-    rows: usize,
-    cols: usize,
+/// Largest patch of grid vertices examined per wheel (per axis); finer grids go to parry.
+const MAX_SPAN: usize = 16;
+
+/// The grid vertices around one wheel, in the heightfield's frame, with the standard split of
+/// each cell into `[p00, p10, p01]` and `[p10, p11, p01]` (diagonal from (i+1, j) to (i, j+1)).
+/// The patch reaches one vertex beyond the wheel's box so every examined feature sees all its
+/// neighbours.
+struct Patch {
+    /// Grid index of the patch's first vertex (row, column).
+    origin: (usize, usize),
+    /// Vertices per row and column of the patch.
+    size: (usize, usize),
+    vertex: [Vector; MAX_SPAN * MAX_SPAN],
+    /// Whether a vertex is close enough to the wheel for its faces and edges to touch it.
+    near: [bool; MAX_SPAN * MAX_SPAN],
 }
 
-impl Grid<'_> {
-    fn at(&self, i: isize, j: isize) -> Option<Vector> {
-        let (rows, cols) = (self.rows as isize, self.cols as isize);
-        ((0..rows).contains(&i) && (0..cols).contains(&j)).then(|| {
-            let (i, j) = (i as usize, j as usize);
-            Vector::new(
-                self.hf.x_at(j),
-                self.hf.heights()[(i, j)] * self.hf.scale().y,
-                self.hf.z_at(i),
-            )
-        })
-    }
-
-    /// Vertex indices along one axis whose coordinate is within one cell of `[lo, hi]`.
-    fn span(lo: Real, hi: Real, vertices: usize, extent: Real) -> std::ops::Range<isize> {
+impl Patch {
+    /// Vertex indices along one axis whose coordinate is within one cell of `[lo, hi]`, plus one.
+    fn span(lo: Real, hi: Real, vertices: usize, extent: Real) -> (usize, usize) {
         let cells = (vertices - 1) as Real;
         let index = |x: Real| (x / extent + 0.5) * cells;
-        let first = (index(lo).floor() as isize).max(0);
-        let last = (index(hi).ceil() as isize).min(vertices as isize - 1);
-        first..last + 1
+        let first = (index(lo).floor() as isize - 1).clamp(0, vertices as isize - 1);
+        let last = (index(hi).ceil() as isize + 1).clamp(0, vertices as isize - 1);
+        (first as usize, (last - first) as usize + 1)
+    }
+
+    /// The patch of `hf` around the box `aabb`, or `None` if it is larger than [`MAX_SPAN`] or
+    /// any of its cells is removed or split the other way.
+    fn around(hf: &HeightField, aabb: &Aabb, wheel: &Wheel, reach: Real) -> Option<Self> {
+        let (rows, cols) = (hf.nrows() + 1, hf.ncols() + 1);
+        let (i0, ni) = Self::span(aabb.mins.z, aabb.maxs.z, rows, hf.scale().z);
+        let (j0, nj) = Self::span(aabb.mins.x, aabb.maxs.x, cols, hf.scale().x);
+        if ni > MAX_SPAN || nj > MAX_SPAN {
+            return None;
+        }
+        let statuses = hf.cells_statuses();
+        for i in i0..(i0 + ni).min(rows - 1) {
+            for j in j0..(j0 + nj).min(cols - 1) {
+                if !statuses[(i, j)].is_empty() {
+                    return None;
+                }
+            }
+        }
+        let mut patch = Patch {
+            origin: (i0, j0),
+            size: (ni, nj),
+            vertex: [Vector::ZERO; MAX_SPAN * MAX_SPAN],
+            near: [false; MAX_SPAN * MAX_SPAN],
+        };
+        let (heights, sy) = (hf.heights(), hf.scale().y);
+        for j in 0..nj {
+            let x = hf.x_at(j0 + j);
+            for i in 0..ni {
+                let v = Vector::new(x, heights[(i0 + i, j0 + j)] * sy, hf.z_at(i0 + i));
+                let q = v - wheel.c;
+                let y = q.dot(wheel.a);
+                let near = y.abs() <= wheel.h + reach
+                    && (q - wheel.a * y).length_squared() <= (wheel.r + reach).powi(2);
+                patch.vertex[i + j * MAX_SPAN] = v;
+                patch.near[i + j * MAX_SPAN] = near;
+            }
+        }
+        Some(patch)
+    }
+
+    /// The vertex at patch indices (i, j), if inside the patch.
+    fn at(&self, i: isize, j: isize) -> Option<Vector> {
+        let (ni, nj) = (self.size.0 as isize, self.size.1 as isize);
+        ((0..ni).contains(&i) && (0..nj).contains(&j))
+            .then(|| self.vertex[i as usize + j as usize * MAX_SPAN])
+    }
+
+    /// A stable id of the vertex at patch indices (i, j) over the whole grid.
+    fn id(&self, i: isize, j: isize, rows: usize) -> u32 {
+        ((self.origin.0 + i as usize) + (self.origin.1 + j as usize) * rows) as u32
     }
 }
 
@@ -245,7 +301,6 @@ fn strict_summit(p: Vector, n: Vector, others: impl IntoIterator<Item = Option<V
 }
 
 /// Builds the manifolds of a wheel (`pose`: cylinder in the heightfield's frame) on a grid.
-/// Grids with removed or zigzag cells are left to parry.
 fn wheel_on_grid(
     hf: &HeightField,
     cyl: &Cylinder,
@@ -261,39 +316,52 @@ fn wheel_on_grid(
         h: cyl.half_height,
     };
     let aabb = cyl.compute_aabb(pose).loosened(prediction);
-    let g = Grid {
-        hf,
-        rows: hf.nrows() + 1,
-        cols: hf.ncols() + 1,
+    // A face or edge whose corners all lie farther than this from the wheel cannot touch it
+    // within `prediction`: its interior comes at most diagonal²/(4R) closer than its corners.
+    let (dx, dz) = (hf.cell_width(), hf.cell_height());
+    let reach = prediction + (dx * dx + dz * dz) / (4.0 * wheel.r);
+    let Some(g) = Patch::around(hf, &aabb, &wheel, reach) else {
+        return Err(Unsupported);
     };
-    let rows = Grid::span(aabb.mins.z, aabb.maxs.z, g.rows, hf.scale().z);
-    let cols = Grid::span(aabb.mins.x, aabb.maxs.x, g.cols, hf.scale().x);
-    let statuses = hf.cells_statuses();
-    for i in rows.start..(rows.end - 1) {
-        for j in cols.start..(cols.end - 1) {
-            if !statuses[(i as usize, j as usize)].is_empty() {
-                return Err(Unsupported);
-            }
-        }
-    }
+    let rows = hf.nrows() + 1;
+    let old = std::mem::take(manifolds);
+    manifolds.reserve(old.len() + 8);
     let mut m = Manifolds {
-        old: std::mem::take(manifolds),
+        old,
         out: manifolds,
         pose,
         flipped,
     };
-    let vid = |i: isize, j: isize| (i as usize + j as usize * g.rows) as u32;
-
-    for i in rows.clone() {
-        for j in cols.clone() {
-            let Some(p00) = g.at(i, j) else { continue };
+    // Features are examined from their first corner; the patch's last row and column only
+    // serve as neighbours.
+    let (ni, nj) = (g.size.0 as isize, g.size.1 as isize);
+    for j in 0..nj - 1 {
+        for i in 0..ni - 1 {
+            let k = i as usize + j as usize * MAX_SPAN;
+            let (n00, n10, n01, n11) = (
+                g.near[k],
+                g.near[k + 1],
+                g.near[k + MAX_SPAN],
+                g.near[k + MAX_SPAN + 1],
+            );
+            if !(n00 || n10 || n01 || n11) {
+                continue; // Nothing of this cell or of the edges from (i, j) can touch.
+            }
+            let p00 = g.vertex[k];
+            let vid = g.id(i, j, rows);
             // The two triangles of cell (i, j).
             if let (Some(p10), Some(p01), Some(p11)) =
                 (g.at(i + 1, j), g.at(i, j + 1), g.at(i + 1, j + 1))
             {
-                for (k, tri) in [[p00, p10, p01], [p10, p11, p01]].into_iter().enumerate() {
-                    if let Some((n, t, count)) = wheel.on_face(tri, prediction) {
-                        m.emit(2 * vid(i, j) + k as u32, n, &t[..count]);
+                let tris = [
+                    ([p00, p10, p01], n00 || n10 || n01),
+                    ([p10, p11, p01], n10 || n11 || n01),
+                ];
+                for (k, (tri, near)) in tris.into_iter().enumerate() {
+                    if let Some((n, t, count)) =
+                        near.then(|| wheel.on_face(tri, prediction)).flatten()
+                    {
+                        m.emit(2 * vid + k as u32, n, &t[..count]);
                     }
                 }
             }
@@ -301,37 +369,42 @@ fn wheel_on_grid(
             // with the far corners of its two triangles.
             let edges = [
                 (
+                    n00 || n10,
                     Some(p00),
                     g.at(i + 1, j),
                     [g.at(i, j + 1), g.at(i + 1, j - 1)],
                 ),
                 (
+                    n00 || n01,
                     Some(p00),
                     g.at(i, j + 1),
                     [g.at(i + 1, j), g.at(i - 1, j + 1)],
                 ),
                 (
+                    n10 || n01,
                     g.at(i + 1, j),
                     g.at(i, j + 1),
                     [Some(p00), g.at(i + 1, j + 1)],
                 ),
             ];
-            for (kind, (a, b, far)) in edges.into_iter().enumerate() {
-                let Some((n, t, count)) =
-                    a.zip(b).and_then(|(a, b)| wheel.on_edge(a, b, prediction))
+            for (kind, (near, a, b, far)) in edges.into_iter().enumerate() {
+                let Some((n, t, count)) = a
+                    .zip(b)
+                    .filter(|_| near)
+                    .and_then(|(a, b)| wheel.on_edge(a, b, prediction))
                 else {
                     continue;
                 };
                 if strict_summit(t[0].ground, n, far) {
-                    m.emit(EDGE_TAG | (3 * vid(i, j) + kind as u32), n, &t[..count]);
+                    m.emit(EDGE_TAG | (3 * vid + kind as u32), n, &t[..count]);
                 }
             }
             // The vertex itself, if it is a strict summit towards the wheel.
-            if let Some((n, t)) = wheel.on_point(p00, prediction) {
+            if let Some((n, t)) = n00.then(|| wheel.on_point(p00, prediction)).flatten() {
                 let around = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, -1), (-1, 1)]
                     .map(|(di, dj)| g.at(i + di, j + dj));
                 if strict_summit(p00, n, around) {
-                    m.emit(VERTEX_TAG | vid(i, j), n, &[t]);
+                    m.emit(VERTEX_TAG | vid, n, &[t]);
                 }
             }
         }
