@@ -605,7 +605,7 @@ impl Default for Sensors {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Sim {
-    /// Velocity solver iterations per physics step.
+    /// Solver iterations (rapier substeps) per physics step.
     pub solver_iterations: u32,
     /// Seconds of simulated settling (zero torque, brakes on) before tick 0.
     pub settle_s: f64,

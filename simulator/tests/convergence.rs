@@ -1,6 +1,8 @@
-//! The physics step is small enough: halving it changes the total slip S (eq. 9) of a 2 m
-//! type-1 run by far less than 5 %. (Measured: 8.576 m at 1 kHz, 8.541 m at 2 kHz; 4 solver
-//! iterations 8.453 m, 2 iterations 8.351 m; see `examples/converge.rs`.)
+//! The default physics step is small enough: halving it changes the total slip S (eq. 9) of a
+//! 2 m type-1 run by less than 5 %. (`examples/converge.rs`, seed 1: 0.985 m at the default
+//! 1 kHz / 8 iterations, 0.983 m at 2 kHz, 0.986 m at 4 kHz; 500 Hz / 4 iterations 0.982 m,
+//! 200 Hz / 4 iterations 0.956 m. S converges at far coarser steps than the default; what the
+//! default buys is statics, see `docs/PERFORMANCE.md`.)
 
 use rover_config::{LaunchConfig, TerrainKind};
 use simulator::{Simulator, blank_hw_sensors, blank_truth, drive::SpeedHold};
@@ -25,9 +27,10 @@ fn total_slip(physics_hz: f64) -> (f64, f64) {
 
 #[test]
 fn halving_the_physics_step_changes_total_slip_by_less_than_5_percent() {
-    let (s1, d1) = total_slip(1000.0);
-    let (s2, d2) = total_slip(2000.0);
-    eprintln!("S = {s1:.4} m at 1 kHz, {s2:.4} m at 2 kHz");
+    let hz = LaunchConfig::default().stack.physics_hz;
+    let (s1, d1) = total_slip(hz);
+    let (s2, d2) = total_slip(2.0 * hz);
+    eprintln!("S = {s1:.4} m at {hz} Hz, {s2:.4} m at {} Hz", 2.0 * hz);
     assert!(d1 >= 2.0 && d2 >= 2.0);
     assert!(s1 > 0.01, "a type-1 run slips measurably: {s1}");
     assert!((s1 - s2).abs() < 0.05 * s1, "S changed from {s1} to {s2}");

@@ -67,7 +67,7 @@ fn every_terrain_kind_has_a_preview() {
 fn the_speed_measurement_reports_consistent_numbers() {
     let cfg = LaunchConfig::default();
     let r = simulator::perf::measure_speed(&cfg, 1.0).unwrap();
-    assert_eq!(r.physics_steps, 1000);
+    assert_eq!(r.physics_steps, cfg.stack.physics_hz.round() as u64);
     assert!((r.sim_s - 1.0).abs() < 1e-9);
     assert!(r.steps_per_s > 0.0 && r.us_per_step > 0.0);
     assert!((r.steps_per_s * r.us_per_step - 1e6).abs() < 1.0);
