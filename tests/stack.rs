@@ -142,8 +142,24 @@ fn killed_controller_is_replaced_while_the_driver_holds_the_safe_state() {
         assert!(start.elapsed() < Duration::from_secs(60), "no pids.json");
         std::thread::sleep(Duration::from_millis(20));
     };
-    // Let the run get going, then kill the controller mid-run.
-    std::thread::sleep(Duration::from_millis(1200));
+    // Watch the run's own ground truth and kill the controller once it is well under way, at
+    // the same point of the run however fast or loaded the machine is.
+    {
+        let rt = rover_runtime::Runtime::new(&run.prefix, "kill-watch").expect("watch node");
+        let mut truth = rt
+            .input::<shm_types::SimTruth>(&shm_types::SIM_TRUTH)
+            .expect("watch sim/truth");
+        let mut tick = 0;
+        while tick < 500 {
+            assert!(start.elapsed() < LIMIT, "the run never reached tick 500");
+            let _ = truth
+                .wait(Duration::from_millis(50))
+                .expect("wait on sim/truth");
+            if let Some(t) = truth.latest().expect("read sim/truth") {
+                tick = t.header.tick;
+            }
+        }
+    }
     // SAFETY: the controller of this test's own run.
     unsafe { libc::kill(pid as i32, libc::SIGKILL) };
     let (ok, out, err) = run.wait(LIMIT);
