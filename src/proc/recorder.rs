@@ -59,7 +59,18 @@ where
     }))
 }
 
+/// Niceness of the recorder: it yields the cores to the control chain and catches up while the
+/// simulator steps (its subscriber buffers hold [`BUFFER`] samples of lag).
+const NICENESS: libc::c_int = 10;
+
 pub fn main(ctx: &Ctx) -> Result<()> {
+    // SAFETY: setpriority only changes this process's scheduling weight.
+    if unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, NICENESS) } != 0 {
+        tracing::warn!(
+            "could not lower the recorder's priority: {}",
+            std::io::Error::last_os_error()
+        );
+    }
     let cfg = &ctx.cfg;
     let path = std::path::Path::new(&cfg.recorder.path);
     let mut rec = McapRecorder::create(path, cfg.recorder.compression, cfg.recorder.chunk_kib)
