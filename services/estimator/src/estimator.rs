@@ -268,12 +268,12 @@ impl Estimator {
             0
         };
         self.consensus =
-            odometry_consensus(&voters, (1.5 * quantum).max(MIN_REJECT_TOL_MPS)).map(|c| {
-                Consensus {
+            odometry_consensus(&voters, (1.5 * quantum).max(MIN_REJECT_TOL_MPS), quantum).map(
+                |c| Consensus {
                     rejected: c.rejected | gated,
                     ..c
-                }
-            });
+                },
+            );
         let speed = self
             .speed
             .update(self.consensus.map(|c| c.speed), forward_accel, dt);
