@@ -331,13 +331,14 @@ fn speed_within_ten_percent_rms() {
     assert!(all <= SPEED_BOUND_MPS, "Vr RMS error {all:.4} m/s");
 }
 
-/// Torque control at friction 0.3: the rear wheel slips alone (almost every slip tick), every
-/// slip tick counts.
+/// Torque control at friction 0.3 with the paper's model (link weights dropped): its torques
+/// leave the rear wheel slipping alone (almost every slip tick); every slip tick counts. (The
+/// default model, with the link weights, holds that wheel: 17 slip ticks in the same run.)
 #[test]
 fn speed_within_ten_percent_rms_while_one_wheel_slips() {
     let run = LoopRun::type1(
-        "type-1, torque control, friction 0.3",
-        &["terrain.friction=0.3"],
+        "type-1, torque control (paper model), friction 0.3",
+        &["terrain.friction=0.3", "model.include_link_weights=false"],
     );
     assert_speed_on_slip_ticks(&run, 1..=WHEELS);
 }

@@ -9,9 +9,9 @@
 //!   not), equal torques slip and the optimal ones do not; and the paper's model, which drops
 //!   the link weights, lets the rover roll back.
 //!
-//! Every model here includes the fork and bogie link weights (`model.include_link_weights`):
-//! the simulated rover has them (1.1 kg, 8 % of its weight), and without them the model
-//! under-predicts the bogie wheels' loads and, on slopes, the holding torque (see
+//! Every model here includes the fork and bogie link weights (`model.include_link_weights`, the
+//! default): the simulated rover has them (1.1 kg, 8 % of its weight), and without them the
+//! model under-predicts the bogie wheels' loads and, on slopes, the holding torque (see
 //! `slope_without_link_weights_the_optimal_torques_let_the_rover_roll_back`).
 
 use optimiser::{Optimiser, RoverState, Solution, SolverKind};
@@ -38,8 +38,6 @@ fn validate_model_agrees_with_rapier_on_twelve_poses() {
             "--seed",
             "3",
             "--json",
-            "--set",
-            "model.include_link_weights=true",
         ])
         .output()
         .expect("run rover validate-model");

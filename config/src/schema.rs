@@ -488,13 +488,21 @@ impl Default for Optimiser {
 }
 
 /// `[model]`
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Model {
-    /// Keep the fork and bogie link weights in the quasi-static model. The paper neglects them
-    /// (the default); here they are 8% of the rover's weight, and without them the model's normal
+    /// Keep the fork and bogie link weights in the quasi-static model (the default). The paper
+    /// neglects them; here they are 8% of the rover's weight, and without them the model's normal
     /// forces miss the physics by up to 5.4% of the weight on some poses (`rover validate-model`).
     pub include_link_weights: bool,
+}
+
+impl Default for Model {
+    fn default() -> Self {
+        Model {
+            include_link_weights: true,
+        }
+    }
 }
 
 /// `[estimator]`
