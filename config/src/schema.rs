@@ -340,6 +340,31 @@ pub struct Terrain {
     pub length_m: f64,
     /// Extent of generated terrain along y.
     pub width_m: f64,
+    /// Rectangles of the ground with their own friction (the first that holds a contact wins;
+    /// elsewhere `friction`).
+    pub friction_patches: Vec<FrictionPatch>,
+}
+
+/// A rectangle of the ground, in world x and y, with its own friction coefficient.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionPatch {
+    /// World x range `[from, to]` (m).
+    pub x_m: [f64; 2],
+    /// World y range `[from, to]` (m).
+    pub y_m: [f64; 2],
+    /// Coulomb friction coefficient inside it.
+    pub friction: f64,
+}
+
+impl Terrain {
+    /// The friction coefficient of the ground at world (x, y).
+    pub fn friction_at(&self, x: f64, y: f64) -> f64 {
+        self.friction_patches
+            .iter()
+            .find(|p| (p.x_m[0]..=p.x_m[1]).contains(&x) && (p.y_m[0]..=p.y_m[1]).contains(&y))
+            .map_or(self.friction, |p| p.friction)
+    }
 }
 
 impl Default for Terrain {
@@ -355,6 +380,7 @@ impl Default for Terrain {
             origin_m: [-1.0, -1.0],
             length_m: 6.0,
             width_m: 2.0,
+            friction_patches: Vec::new(),
         }
     }
 }
@@ -827,6 +853,19 @@ impl LaunchConfig {
         let t = &self.terrain;
         range("terrain.slope_deg", t.slope_deg, -45.0, 45.0)?;
         range("terrain.friction", t.friction, 0.0, 5.0)?;
+        for (i, p) in t.friction_patches.iter().enumerate() {
+            let key = |f: &str| format!("terrain.friction_patches[{i}].{f}");
+            range(&key("friction"), p.friction, 0.0, 5.0)?;
+            for (f, r) in [("x_m", p.x_m), ("y_m", p.y_m)] {
+                finite(&key(f), &r)?;
+                if r[0] >= r[1] {
+                    return Err((
+                        key(f),
+                        format!("must be [from, to] with from < to, got {r:?}"),
+                    ));
+                }
+            }
+        }
         range("terrain.rolling_resistance", t.rolling_resistance, 0.0, 1.0)?;
         range("terrain.spacing_m", t.spacing_m, 0.001, 1.0)?;
         range("terrain.length_m", t.length_m, 0.5, 100.0)?;

@@ -118,3 +118,20 @@ fn the_documented_launch_file_states_the_defaults() {
         "launch.toml and the built-in defaults disagree"
     );
 }
+
+#[test]
+fn friction_patches_parse_and_a_bad_one_is_named() {
+    let patch = |x: &str| {
+        format!(
+            "[terrain]\nfriction_patches = [{{ x_m = {x}, y_m = [-1.0, 1.0], friction = 0.3 }}]\n"
+        )
+    };
+    let cfg = from_str(&patch("[0.5, 1.0]"), "p.toml", &[]).unwrap();
+    assert_eq!(cfg.terrain.friction_at(0.7, 0.0), 0.3);
+    assert_eq!(cfg.terrain.friction_at(0.2, 0.0), 0.7);
+    let err = from_str(&patch("[1.0, 0.5]"), "p.toml", &[]).unwrap_err();
+    assert!(
+        err.to_string().contains("terrain.friction_patches[0].x_m"),
+        "{err}"
+    );
+}

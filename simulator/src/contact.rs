@@ -147,6 +147,8 @@ pub struct WheelContactHook {
     pub radius: Real,
     /// Half the wheel width.
     pub half_width: Real,
+    /// Ground rectangles ([x0, x1, y0, y1], world) with their own friction, first match wins.
+    pub patches: Vec<([Real; 4], Real)>,
 }
 
 fn perp(v: Vec3, a: Vec3) -> Option<Vec3> {
@@ -237,6 +239,36 @@ impl WheelContactHook {
     }
 }
 
+impl WheelContactHook {
+    /// Sets the manifold's friction to that of the patch under its contacts (their mean ground
+    /// point), if any patch holds it.
+    fn apply_patch_friction(&self, ctx: &mut ContactModificationContext, wheel_is_1: bool) {
+        if self.patches.is_empty() {
+            return;
+        }
+        let Some(m) = ctx.rigid_mut() else {
+            return;
+        };
+        let n = m.solver_contacts.len();
+        if n == 0 {
+            return;
+        }
+        let sum = m
+            .solver_contacts
+            .iter()
+            .map(|sc| if wheel_is_1 { sc.anchor2 } else { sc.anchor1 })
+            .fold(Vec3::ZERO, |a, p| a + p);
+        let p = sum / n as Real;
+        if let Some((_, f)) = self
+            .patches
+            .iter()
+            .find(|(r, _)| (r[0]..=r[1]).contains(&p.x) && (r[2]..=r[3]).contains(&p.y))
+        {
+            *m.friction = *f;
+        }
+    }
+}
+
 impl PhysicsHooks for WheelContactHook {
     fn modify_solver_contacts(&self, ctx: &mut ContactModificationContext) {
         let (wheel_is_1, body, axle_local) = match self
@@ -252,6 +284,7 @@ impl PhysicsHooks for WheelContactHook {
         } else {
             ctx.collider1
         };
+        self.apply_patch_friction(ctx, wheel_is_1);
         // Heightfield contacts are built exact by `wheel_ground`.
         if ctx
             .colliders

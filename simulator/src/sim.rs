@@ -212,6 +212,15 @@ impl Simulator {
                 .collect(),
             radius: geom.radius as Real,
             half_width: (0.5 * geom.width) as Real,
+            patches: cfg
+                .terrain
+                .friction_patches
+                .iter()
+                .map(|p| {
+                    let r = [p.x_m[0], p.x_m[1], p.y_m[0], p.y_m[1]];
+                    (r.map(|v| v as Real), p.friction as Real)
+                })
+                .collect(),
         };
 
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.stack.seed);

@@ -1,7 +1,7 @@
 //! Physics of the simulated rover: statics, holding on a slope, driving, the watchdog,
 //! determinism. Every number the tests compare against is derived from the launch config.
 
-use rover_config::{LaunchConfig, SafeState, TerrainKind};
+use rover_config::{FrictionPatch, LaunchConfig, SafeState, TerrainKind};
 use shm_types::{HwSensors, SimTruth, WHEELS};
 use simulator::drive::SpeedHold;
 use simulator::{GRAVITY, Simulator, blank_hw_sensors, blank_truth};
@@ -264,4 +264,34 @@ fn two_simulators_from_the_same_config_are_bit_identical() {
         a.iter().zip(&c).any(|(x, y)| x.0 != y.0),
         "noise ignores the seed"
     );
+}
+
+#[test]
+fn a_slippery_patch_under_the_rover_lets_it_slide_and_one_elsewhere_does_not() {
+    // Equal holding torques on 10° need µ ≈ 0.18 at every wheel: a µ = 0.05 patch under the
+    // rover cannot hold it, the same patch 3 m away changes nothing.
+    for (x_m, slides) in [([-5.0, 5.0], true), ([3.0, 5.0], false)] {
+        let mut cfg = slope_cfg(10.0);
+        cfg.terrain.friction_patches = vec![FrictionPatch {
+            x_m,
+            y_m: [-5.0, 5.0],
+            friction: 0.05,
+        }];
+        let mut sim = Simulator::new(&cfg).unwrap();
+        let m = holding_torque(&cfg);
+        let (_, t0) = sense(&mut sim);
+        for _ in 0..200 {
+            sim.step_torques(&[m; WHEELS]);
+        }
+        let (_, t) = sense(&mut sim);
+        let moved = dist(t.position_m, t0.position_m);
+        if slides {
+            assert!(
+                moved > 0.05,
+                "patch under the rover: moved only {moved} m in 2 s"
+            );
+        } else {
+            assert!(moved < 0.002, "patch elsewhere: moved {moved} m in 2 s");
+        }
+    }
 }
