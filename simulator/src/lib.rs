@@ -52,7 +52,9 @@
 //!   motor so it is stable at any gain.
 //! - **Rolling resistance**: −c·N·R·tanh(ω/ε) on each wheel (c = `terrain.rolling_resistance`,
 //!   N its current normal force, ω its spin about the axle, ε = [`ROLLING_EPS_RAD_S`]), reacted
-//!   by the ground. Coulomb friction `terrain.friction` on wheels and body.
+//!   by the ground. Coulomb friction `terrain.friction` on wheels and body; rectangles of
+//!   `terrain.friction_patches` give the wheels' contacts inside them their own coefficient
+//!   (set per contact manifold by [`contact::WheelContactHook`], from its mean ground point).
 //! - **Slip** (eq. 8): per tick s_i = Δw_i − Δθ_i·R, with Δw the true displacement of the wheel
 //!   centre along its rolling direction (the traction direction at its contact angle; summed over
 //!   the physics steps of the tick) and Δθ the wheel's rotation relative to its carrier;
@@ -68,12 +70,13 @@
 //!   rover-sized scene), warm-started (`warmstart_joints`), limits on the fork and bogies.
 //!   The wheel joints carry no motor except while the watchdog brakes.
 //! - **Step and iterations**: one physics step is `1/stack.physics_hz` with
-//!   `sim.solver_iterations` solver iterations (rapier's internal substeps). Convergence on a
-//!   2 m type-1 run at 0.1 m/s with an equal-torque speed hold (total slip S of eq. 9,
-//!   `examples/converge.rs`): S = 8.576 m at 1 kHz/8 iterations, 8.541 m at 2 kHz (−0.4 %),
-//!   8.414 m at 4 kHz, 8.712 m at 500 Hz; 4 iterations 8.453 m (−1.4 %), 2 iterations
-//!   8.351 m (−2.6 %). The test suite asserts < 5 % for halving the step. (Most of S is the
-//!   front wheel spinning at the crest of the hill, where equal torques leave it with 6 N.)
+//!   `sim.solver_iterations` solver iterations (rapier's internal substeps); default 1 kHz / 8.
+//!   The total slip S (eq. 9) of a 2 m type-1 run converges long before that
+//!   (`examples/converge.rs`, seed 1: 0.985 m at 1 kHz / 8, 0.983 m at 2 kHz, 0.982 m at
+//!   500 Hz / 4, 0.956 m at 200 Hz / 4; the test suite asserts < 5 % for halving the step). What
+//!   the small step buys is statics: a braked rover at rest on flat ground creeps at a speed set
+//!   by the solver's substep (0.16 mm/s at 1 kHz / 8, 0.5 mm/s at 1 kHz / 4 or 500 Hz / 8,
+//!   3.8 mm/s at 300 Hz / 4), and the resting tests allow 0.2 mm/s.
 //! - **Ground shapes**: flat ground and slopes are exact half-spaces (parry's half-space vs
 //!   cylinder contact is analytic: the rim line, no GJK); profiles are triangle strips through
 //!   their vertices; 3D terrains are heightfields. `FIX_INTERNAL_EDGES` on meshes/heightfields.
@@ -91,11 +94,11 @@
 //!   contact recycling off (fresh contacts every step for the tactile emulation), prediction
 //!   distance [`PREDICTION_M`] (5 mm instead of 2 cm: fewer terrain triangles per wheel).
 //! - Only the wheels and the body box collide, and only with the terrain.
-//! - **Costs** (this 2-core machine, default config, varying with the machine's load): ≈ 95–130
-//!   µs per physics step on flat, slope and type-1 ground (8–10× real time for the simulator
-//!   alone at 1 kHz/8 iterations; 4 iterations take ≈ 65 % of that, 2 iterations ≈ 45 %);
-//!   heightfields ≈ 150–170 µs at 2 cm spacing with [`wheel_ground`] (0.7–0.9 ms with parry's
-//!   GJK against every triangle under each wheel). See [`perf`].
+//! - **Costs** (this 2-core machine, default config, varying with the machine's load): ≈ 85–130
+//!   µs per physics step on flat, slope and type-1 ground (8–12× real time for the simulator
+//!   alone; 4 iterations take ≈ 60 % of that); heightfields ≈ 150–170 µs at 2 cm spacing with
+//!   [`wheel_ground`] (0.7–0.9 ms with parry's GJK against every triangle under each wheel).
+//!   See [`perf`] and `docs/PERFORMANCE.md`.
 //!
 //! # Tactile estimator
 //! The sensors emulate a tyre: each contact point's normal force is shared by the two nearest

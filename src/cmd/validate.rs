@@ -24,23 +24,22 @@
 //! the bogie wheels, contact in the wheel's mid-plane): normal forces off by 1–3 % of the weight
 //! at contact angles of 5–15° leave the traction balance off by 0.2–1 % of the weight, while
 //! 1 mm in 2 s allows about 0.25 %. The paper's answer to exactly this is its velocity loop
-//! (section V); it is used here with Vd = 0. The loop is fed the simulator's true speed: the
-//! estimator's speed at rest is biased by 1–2 mm/s (its IMU-fused Vr), so the loop would hold
-//! the estimate still while the rover creeps at that speed; and the odometry alone is
-//! quantised to 0.1 mm per encoder count, whose noise through the loop's gain moves the rover
-//! by more than the bound. The model under test sees only the estimated state.
+//! (section V); it is used here with Vd = 0. The loop is fed the simulator's true speed: fed the
+//! estimator's speed (unbiased at rest since the estimator learns its accelerometer bias), 3 of
+//! the 50 poses move 1.0–1.2 mm in 2 s, the encoder quantisation (0.1 mm per count) driving the
+//! loop. The model under test sees only the estimated state.
 //!
-//! # Results (default seed, 50 poses, this 2-core machine: about a minute)
-//! - `--set model.include_link_weights=true`: worst normal force error 3.5 % of the weight for
-//!   the estimated state (3.5 % for the true state), worst drift 0.42 mm (median 0.04 mm), the
-//!   velocity loop's correction 0.16 % of the weight (median; worst 1.4 %). PASS.
-//! - The default launch (link weights neglected, as in the paper): worst 5.4 % (two poses, on
-//!   a bogie wheel and the front wheel), correction 0.44 % (median): FAIL. The simulated rover
-//!   carries 1.1 kg of fork and bogie links (8 % of its weight); the model without them puts
-//!   too little load on the bogie wheels (the bogie links hang on their pivots) and asks for
-//!   8 % too little holding traction on slopes.
-//! - `--hold torques` (link weights modelled): 34 of 50 poses move more than 1 mm in 2 s
-//!   (median 2.2 mm; poses on crests run away, up to 0.46 m).
+//! # Results (default seed, 50 poses, this 2-core machine: about 20 s)
+//! - The default launch (link weights modelled): worst normal force error 3.6 % of the weight
+//!   for the estimated state (3.6 % for the true state), worst drift 0.58 mm, the velocity loop's
+//!   correction 0.19 % of the weight (median; worst 1.7 %). PASS.
+//! - `--set model.include_link_weights=false` (the paper's model): worst 5.35 % (on a bogie
+//!   wheel), correction 0.44 % (median): FAIL. The simulated rover carries 1.1 kg of fork and
+//!   bogie links (8 % of its weight); the model without them puts too little load on the bogie
+//!   wheels (the bogie links hang on their pivots) and asks for 8 % too little holding traction
+//!   on slopes.
+//! - `--hold torques`: 37 of 50 poses move more than 1 mm in 2 s (median 2.4 mm; poses on
+//!   crests run away, up to 0.46 m).
 //!
 //! # Poses
 //! Half on type-1 and half on type-2 terrains ([`POSES_PER_TERRAIN`] poses per terrain seed,
