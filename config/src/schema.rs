@@ -647,6 +647,19 @@ pub struct Sim {
     pub start_xy_m: [f64; 2],
     /// Rover start heading (degrees about z).
     pub start_yaw_deg: f64,
+    /// How wheel contacts with heightfields are found.
+    pub wheel_contacts: WheelContacts,
+}
+
+/// How the simulator finds wheel contacts on heightfields (type 2, heightmaps).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum WheelContacts {
+    /// Closed-form rim–face, rim–edge and rim–vertex contacts (fast).
+    #[default]
+    Analytic,
+    /// parry's GJK between the wheel and every triangle under it (the reference, ~4× slower).
+    Parry,
 }
 
 impl Default for Sim {
@@ -656,6 +669,7 @@ impl Default for Sim {
             settle_s: 1.0,
             start_xy_m: [0.0, 0.0],
             start_yaw_deg: 0.0,
+            wheel_contacts: WheelContacts::Analytic,
         }
     }
 }

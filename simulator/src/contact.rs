@@ -147,6 +147,8 @@ pub struct WheelContactHook {
     pub radius: Real,
     /// Half the wheel width.
     pub half_width: Real,
+    /// Heightfield contacts come exact from [`crate::wheel_ground`]: leave them alone.
+    pub exact_heightfields: bool,
     /// Ground rectangles ([x0, x1, y0, y1], world) with their own friction, first match wins.
     pub patches: Vec<([Real; 4], Real)>,
 }
@@ -285,12 +287,10 @@ impl PhysicsHooks for WheelContactHook {
             ctx.collider1
         };
         self.apply_patch_friction(ctx, wheel_is_1);
-        // Heightfield contacts are built exact by `wheel_ground`.
-        if ctx
-            .colliders
-            .get(ground)
-            .is_none_or(|c| c.shape().as_heightfield().is_some())
-        {
+        let Some(ground_shape) = ctx.colliders.get(ground).map(|c| c.shape()) else {
+            return;
+        };
+        if self.exact_heightfields && ground_shape.as_heightfield().is_some() {
             return;
         }
         let Some(rb) = ctx.bodies.get(body) else {

@@ -177,7 +177,11 @@ impl Simulator {
         let geom = Geometry::new(&r);
 
         let mut world = PhysicsWorld::new();
-        world.narrow_phase = NarrowPhase::with_query_dispatcher(crate::wheel_ground::dispatcher());
+        let analytic = cfg.sim.wheel_contacts == rover_config::WheelContacts::Analytic;
+        if analytic {
+            world.narrow_phase =
+                NarrowPhase::with_query_dispatcher(crate::wheel_ground::dispatcher());
+        }
         world.gravity = Vector::new(0.0, 0.0, -GRAVITY as Real);
         let ip = &mut world.integration_parameters;
         ip.dt = dt as Real;
@@ -212,6 +216,7 @@ impl Simulator {
                 .collect(),
             radius: geom.radius as Real,
             half_width: (0.5 * geom.width) as Real,
+            exact_heightfields: analytic,
             patches: cfg
                 .terrain
                 .friction_patches

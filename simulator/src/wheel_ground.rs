@@ -214,7 +214,7 @@ impl Manifolds<'_> {
 pub const EDGE_TAG: u32 = 1 << 30;
 
 /// Largest patch of grid vertices examined per wheel (per axis); finer grids go to parry.
-const MAX_SPAN: usize = 16;
+const MAX_SPAN: usize = 24;
 
 /// The grid vertices around one wheel, in the heightfield's frame, with the standard split of
 /// each cell into `[p00, p10, p01]` and `[p10, p11, p01]` (diagonal from (i+1, j) to (i, j+1)).

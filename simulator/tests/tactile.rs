@@ -9,7 +9,7 @@
 //! at least `LOAD_N`; lighter ones (two bogie wheels on the −30° slope carry 2–4 N under the
 //! holding torques) are checked against a bound scaled by the noise instead.
 
-use rover_config::{LaunchConfig, TerrainKind};
+use rover_config::{LaunchConfig, TerrainKind, WheelContacts};
 use shm_types::{HwSensors, SimTruth, TACTILE_SENSORS, WHEELS, Wheel};
 use simulator::{GRAVITY, Simulator, blank_hw_sensors, blank_truth};
 
@@ -108,7 +108,7 @@ fn tactile_angles_match_the_truth_on_slopes() {
 /// Drives the rover gently into a 4 cm step at x = 0.40 m described by `file` and returns the
 /// worst tactile error of the front wheel (degrees) while it rests on the ground and against
 /// the edge at once.
-fn step_edge_error(kind: TerrainKind, name: &str, contents: &str) -> f64 {
+fn step_edge_error(kind: TerrainKind, contacts: WheelContacts, name: &str, contents: &str) -> f64 {
     let dir = std::env::temp_dir().join(format!("simulator-tactile-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join(name);
@@ -119,6 +119,7 @@ fn step_edge_error(kind: TerrainKind, name: &str, contents: &str) -> f64 {
     cfg.terrain.spacing_m = 0.02;
     cfg.terrain.origin_m = [-1.0, -1.0];
     cfg.sim.settle_s = 0.5;
+    cfg.sim.wheel_contacts = contacts;
     let mut sim = Simulator::new(&cfg).unwrap();
     let (mut hw, mut t) = (blank_hw_sensors(), blank_truth());
     let front = Wheel::Front.index();
@@ -155,6 +156,7 @@ fn tactile_angle_matches_the_truth_against_a_step_edge() {
     // A vertical step in a profile: the wheel touches the ground and the step's corner.
     let e = step_edge_error(
         TerrainKind::Profile,
+        WheelContacts::Analytic,
         "step.csv",
         "x,z\n-1,0\n0.40,0\n0.401,0.04\n5,0.04\n",
     );
@@ -164,7 +166,7 @@ fn tactile_angle_matches_the_truth_against_a_step_edge() {
 #[test]
 fn tactile_angle_matches_the_truth_against_a_heightfield_step() {
     // The same step on a 2 cm grid (a 63° ramp from x = 0.38 to 0.40): the wheel touches the
-    // ground and the ramp's top edge, which the heightfield contacts find analytically.
+    // ground and the ramp's top edge; the analytic contacts and parry's agree on it.
     let row: Vec<&str> = (0..150)
         .map(|k| {
             if -1.0 + 0.02 * k as f64 >= 0.399 {
@@ -175,6 +177,8 @@ fn tactile_angle_matches_the_truth_against_a_heightfield_step() {
         })
         .collect();
     let grid = format!("{}\n", vec![row.join(","); 100].join("\n"));
-    let e = step_edge_error(TerrainKind::Heightmap, "step-grid.csv", &grid);
-    assert!(e < 2.0, "heightfield step: {e}°");
+    for contacts in [WheelContacts::Analytic, WheelContacts::Parry] {
+        let e = step_edge_error(TerrainKind::Heightmap, contacts, "step-grid.csv", &grid);
+        assert!(e < 2.0, "heightfield step, {contacts:?} contacts: {e}°");
+    }
 }
