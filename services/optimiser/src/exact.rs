@@ -538,9 +538,17 @@ pub(crate) fn solve_3d_dense(p: &Problem, lp: &mut Lp, z2: Z, lb2: f64) -> Exact
             z = zn;
         }
     }
-    if end == ExactEnd::Stalled && ub - lb <= GAP_ACCEPT_3D {
-        end = ExactEnd::Optimal;
-    }
+    outcome_3d(end, best, ub, lb, lps, pivots)
+}
+
+/// The outcome of a 3D solve that ended with `best` at ratio `ub` and lower bound `lb`; a
+/// stalled solve whose gap is within [`GAP_ACCEPT_3D`] counts as optimal.
+fn outcome_3d(end: ExactEnd, best: Z, ub: f64, lb: f64, lps: u32, pivots: u32) -> ExactOutcome {
+    let end = if end == ExactEnd::Stalled && ub - lb <= GAP_ACCEPT_3D {
+        ExactEnd::Optimal
+    } else {
+        end
+    };
     ExactOutcome {
         end,
         start: StartKind::Exact2d,
@@ -594,19 +602,7 @@ pub(crate) fn solve_3d(p: &Problem, z2: Z, lb2: f64) -> ExactOutcome {
         }
         z = zn;
     }
-    if end == ExactEnd::Stalled && ub - lb <= GAP_ACCEPT_3D {
-        end = ExactEnd::Optimal;
-    }
-    ExactOutcome {
-        end,
-        start: StartKind::Exact2d,
-        z: best,
-        mu: ub,
-        lb: lb.min(ub),
-        lps,
-        pivots: iters,
-        warm: None,
-    }
+    outcome_3d(end, best, ub, lb, lps, iters)
 }
 
 /// The 3D Dinkelbach problem: min s s.t. bogie rows `w_i(±T_i − t N_i) ≤ s`, X, and for the front
