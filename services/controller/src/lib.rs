@@ -41,14 +41,3 @@ pub use controller::{Controller, airborne_wheels, blank_cmd, is_fresh};
 pub use distribute::{distribute, normals_usable};
 pub use pid::{PidTerms, VelocityPid};
 pub use sync::{SyncOutput, SyncParams, VelocitySync};
-
-/// The median of a non-empty slice (sorted in place).
-pub fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}

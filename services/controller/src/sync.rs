@@ -30,11 +30,8 @@
 //!
 //! With fewer than three valid wheels there is no majority: nothing is flagged, corrections decay.
 
-use crate::median;
+use robust_stats::median_and_sigma;
 use shm_types::WHEELS;
-
-/// 1.4826·MAD estimates the standard deviation of normally distributed values.
-const MAD_TO_SIGMA: f64 = 1.4826;
 
 /// Smallest number of valid wheels for a vote.
 const MIN_VOTERS: usize = 3;
@@ -120,12 +117,7 @@ impl VelocitySync {
         let mut flags = 0u32;
         let mut consensus = None;
         if n >= MIN_VOTERS {
-            let m = median(&mut vals[..n]);
-            let mut dev = [0.0; WHEELS];
-            for (d, v) in dev.iter_mut().zip(&vals[..n]) {
-                *d = (v - m).abs();
-            }
-            let spread = MAD_TO_SIGMA * median(&mut dev[..n]);
+            let (m, spread) = median_and_sigma(&mut vals[..n]);
             let tol = (p.threshold_sigma * spread).max(p.min_dev_mps);
             let mut deviating = [false; WHEELS];
             let (mut sum, mut voters) = (0.0, 0u32);

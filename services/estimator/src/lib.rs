@@ -52,7 +52,7 @@ pub use contact::{
 };
 pub use estimator::{Estimator, blank_state};
 pub use kinematics::{Carrier, Geometry, Motion, WheelMount};
-pub use speed::{Consensus, SPEED_LIMIT_MPS, SpeedFilter, gate, median, odometry_consensus};
+pub use speed::{Consensus, SPEED_LIMIT_MPS, SpeedFilter, gate, odometry_consensus};
 
 /// A level, resting, all-valid [`shm_types::Sensors`] sample (examples and tests).
 pub fn blank_state_input() -> shm_types::Sensors {

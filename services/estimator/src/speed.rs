@@ -13,10 +13,8 @@
 //! estimate b·τ (≈ 1 mm/s) off the odometry for good, and the velocity loop would hold the rover
 //! creeping at that speed.
 
+use robust_stats::{median, median_and_sigma};
 use shm_types::WHEELS;
-
-/// 1.4826·MAD estimates the standard deviation of normally distributed values.
-const MAD_TO_SIGMA: f64 = 1.4826;
 
 /// Rejection threshold in robust standard deviations.
 const REJECT_SIGMAS: f64 = 3.0;
@@ -26,17 +24,6 @@ const REJECT_RELATIVE: f64 = 0.1;
 
 /// Largest speed the estimate may report (m/s); beyond it the rover would be falling.
 pub const SPEED_LIMIT_MPS: f64 = 5.0;
-
-/// The median of a non-empty slice (sorted in place).
-pub fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
 
 /// Outcome of the odometry vote.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -79,14 +66,8 @@ pub fn odometry_consensus(
             rejected: 0,
         });
     }
-    let med = median(&mut vals[..n]);
-    let mut dev = [0.0; WHEELS];
-    for (d, v) in dev.iter_mut().zip(&vals[..n]) {
-        *d = (v - med).abs();
-    }
-    let mad = median(&mut dev[..n]);
-    let tol =
-        (REJECT_SIGMAS * MAD_TO_SIGMA * mad).max(floor.max(0.0) + REJECT_RELATIVE * med.abs());
+    let (med, sigma) = median_and_sigma(&mut vals[..n]);
+    let tol = (REJECT_SIGMAS * sigma).max(floor.max(0.0) + REJECT_RELATIVE * med.abs());
     let (mut agree, mut count, mut used, mut rejected) = ([0.0; WHEELS], 0, 0u32, 0u32);
     for i in 0..WHEELS {
         if let Some(v) = usable(i) {
@@ -240,13 +221,6 @@ mod tests {
 
     fn some(v: [f64; WHEELS]) -> [Option<f64>; WHEELS] {
         v.map(Some)
-    }
-
-    #[test]
-    fn median_of_odd_and_even() {
-        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(median(&mut [4.0, 1.0, 3.0, 2.0]), 2.5);
-        assert_eq!(median(&mut [5.0]), 5.0);
     }
 
     #[test]
