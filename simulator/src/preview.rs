@@ -1,7 +1,8 @@
 //! PNG previews of a terrain (`rover terrain --preview PATH.png`): a side view drawn to scale for
 //! the 2D kinds (flat, slope, type 1, profile files), a shaded height map seen from above for the
 //! 3D kinds (type 2, heightmap files). Grid lines every 0.5 m; the rover's wheels (side view) or
-//! footprint (map) at its start position show the scale.
+//! footprint (map) at its start position show the scale. Friction patches are drawn in cyan:
+//! outlined on the map, along the surface line of the side view.
 
 use std::path::Path;
 
@@ -86,6 +87,9 @@ impl Image {
 }
 
 /// Height colour ramp: blue-green low, ochre middle, white-ish high.
+/// Colour of the friction patches (`terrain.friction_patches`) in both views.
+const PATCH: [u8; 3] = [0, 200, 255];
+
 fn ramp(t: f64) -> [f64; 3] {
     let stops = [
         (0.0, [40.0, 90.0, 140.0]),
@@ -190,13 +194,14 @@ fn side_view(
             }
         }
     }
-    // Surface line.
+    // Surface line, in the patch colour where a friction patch lies along the start line.
     let mut prev: Option<(f64, f64)> = None;
     for k in 0..=n {
         let x = xr.0 + (xr.1 - xr.0) * k as f64 / n as f64;
         let p = to_px(x, terrain.height(x, y0));
         if let Some(q) = prev {
-            line(&mut img, q, p, [40, 30, 20]);
+            let on_patch = cfg.terrain.friction_at(x, y0) != cfg.terrain.friction;
+            line(&mut img, q, p, if on_patch { PATCH } else { [40, 30, 20] });
         }
         prev = Some(p);
     }
@@ -292,6 +297,21 @@ fn map_view(
             for col in 0..w {
                 img.blend(col, row as usize, [120, 120, 140], a);
             }
+        }
+    }
+    // Friction patches, outlined.
+    for p in &cfg.terrain.friction_patches {
+        // Clamped just outside the image: a patch may reach far beyond the terrain.
+        let px = |x: f64| ((x - xr.0) * scale).clamp(-2.0, w as f64 + 2.0);
+        let py = |y: f64| ((yr.1 - y) * scale).clamp(-2.0, h as f64 + 2.0);
+        let c = [
+            (px(p.x_m[0]), py(p.y_m[0])),
+            (px(p.x_m[1]), py(p.y_m[0])),
+            (px(p.x_m[1]), py(p.y_m[1])),
+            (px(p.x_m[0]), py(p.y_m[1])),
+        ];
+        for k in 0..4 {
+            line(&mut img, c[k], c[(k + 1) % 4], PATCH);
         }
     }
     // The rover's wheels at the start, seen from above.

@@ -76,3 +76,40 @@ fn the_speed_measurement_reports_consistent_numbers() {
         r.us_per_step, r.real_time_factor
     );
 }
+
+/// Pixels of the friction-patch colour in a preview.
+fn patch_pixels(path: &std::path::Path) -> usize {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let px = info.color_type.samples();
+    buf[..info.buffer_size()]
+        .chunks(px)
+        .filter(|p| p[..3] == [0, 200, 255])
+        .count()
+}
+
+#[test]
+fn friction_patches_show_in_both_views() {
+    let dir = std::env::temp_dir().join(format!("simulator-patch-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for kind in [TerrainKind::Type1, TerrainKind::Type2] {
+        let mut cfg = LaunchConfig::default();
+        cfg.terrain.kind = kind;
+        let plain = dir.join(format!("{kind:?}-plain.png"));
+        simulator::preview(&cfg, &plain).unwrap();
+        cfg.terrain.friction_patches = vec![rover_config::FrictionPatch {
+            x_m: [0.5, 1.5],
+            y_m: [-0.5, 0.5],
+            friction: 0.2,
+        }];
+        let patched = dir.join(format!("{kind:?}-patch.png"));
+        simulator::preview(&cfg, &patched).unwrap();
+        assert_eq!(patch_pixels(&plain), 0, "{kind:?}");
+        assert!(
+            patch_pixels(&patched) > 100,
+            "{kind:?}: the patch is not drawn"
+        );
+    }
+}
