@@ -169,7 +169,20 @@ impl Terrain {
                 None,
             ),
             TerrainKind::Type1 => (Ground::Profile(generate_type1(t)), true, None),
-            TerrainKind::Type2 => (Ground::Grid(generate_type2(t)), false, None),
+            TerrainKind::Type2 => {
+                let (nx, ny) = grid_counts(t);
+                if nx.saturating_mul(ny) > MAX_HEIGHTMAP_SAMPLES {
+                    return Err(SimError::config(
+                        "terrain.spacing_m",
+                        format!(
+                            "a {} m x {} m type-2 grid at {} m spacing has {nx} x {ny} samples \
+                             (at most {MAX_HEIGHTMAP_SAMPLES})",
+                            t.length_m, t.width_m, t.spacing_m
+                        ),
+                    ));
+                }
+                (Ground::Grid(generate_type2(t)), false, None)
+            }
             TerrainKind::Profile => {
                 let path = PathBuf::from(&t.file);
                 let text = read_limited(&path)?;
@@ -696,6 +709,15 @@ mod tests {
             let y = g.origin[1] + iy as f64 * g.dy;
             assert!((g.height(x, y) - g.at(ix, iy)).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn an_oversized_type2_grid_is_refused_by_its_spacing() {
+        let mut c = cfg(TerrainKind::Type2);
+        c.spacing_m = 0.001;
+        c.length_m = 100.0;
+        let e = Terrain::from_config(&c).unwrap_err().to_string();
+        assert!(e.contains("terrain.spacing_m"), "{e}");
     }
 
     #[test]

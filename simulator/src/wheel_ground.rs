@@ -1,9 +1,9 @@
 //! Analytic wheel–heightfield contacts, in place of parry's GJK against every triangle.
 //!
 //! parry finds cylinder–heightfield contacts by running GJK/EPA between the wheel and each
-//! triangle under it (~70 triangles per wheel on a 2 cm grid), which made a type-2 physics step
-//! cost ~0.7 ms (now ~0.15 ms, most of it the solver). The wheel is a cylinder and the ground a triangulated height grid, so the
-//! contacts have closed forms:
+//! triangle under it (~70 triangles per wheel on a 2 cm grid): 70% of a 0.7 ms type-2 physics
+//! step. The wheel is a cylinder and the ground a triangulated height grid, so the contacts have
+//! closed forms (all six wheels ≈ 45 µs per step):
 //! - **Faces**: for a triangle with upward normal n, the wheel's lowest points along n form the
 //!   rim line `c − R·u + t·a`, t ∈ [−w/2, w/2] (u: n projected off the axle a). That line clipped
 //!   to the triangle's prism gives up to two contact points, exact on the rim with the exact face
@@ -18,8 +18,9 @@
 //! contacts only), so no contact is found twice. Contacts with the wheel's flat sides come only
 //! from vertices. Grids with removed or zigzag cells are left to parry.
 //!
-//! Each contact set is its own manifold keyed like parry's (triangle id; vertices tagged with
-//! [`VERTEX_TAG`]), so rapier warm-starts contacts that persist from step to step.
+//! Each contact set is its own manifold keyed by its feature (triangle `2·vertex + k`, edges
+//! [`EDGE_TAG`], vertices [`VERTEX_TAG`]; vertex = row + column · rows), so rapier warm-starts
+//! contacts that persist from step to step.
 
 use rapier3d::parry::bounding_volume::{Aabb, BoundingVolume};
 use rapier3d::parry::query::details::NormalConstraints;
@@ -32,8 +33,11 @@ use rapier3d::parry::query::{ShapeDistance, ShapeIntersection};
 use rapier3d::parry::shape::{Cylinder, HeightField, PackedFeatureId, Shape};
 use rapier3d::prelude::*;
 
-/// Subshape ids at or above this tag are grid vertices (`tag | vertex index`), below it triangles.
+/// Subshape ids of grid vertices: `VERTEX_TAG | vertex`.
 pub const VERTEX_TAG: u32 = 1 << 31;
+/// Subshape ids of edges: `EDGE_TAG | 3·vertex + kind` (0: along rows, 1: along columns,
+/// 2: the cell's diagonal).
+pub const EDGE_TAG: u32 = 1 << 30;
 /// A neighbour counts as higher than a vertex along a direction only beyond this (m).
 const SUMMIT_TOLERANCE_M: Real = 1e-6;
 
@@ -208,10 +212,6 @@ impl Manifolds<'_> {
         self.out.push(m);
     }
 }
-
-/// Subshape ids of edges: `EDGE_TAG | 3·vertex + kind` (0: along rows, 1: along columns,
-/// 2: the cell's diagonal).
-pub const EDGE_TAG: u32 = 1 << 30;
 
 /// Largest patch of grid vertices examined per wheel (per axis); finer grids go to parry.
 const MAX_SPAN: usize = 24;
