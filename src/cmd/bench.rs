@@ -49,8 +49,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         stack.duration_s, stack.wall_time_s, stack_rtf
     );
     if let Some(ticking) = ticking_wall_s(&stack.mcap) {
-        let ticks_s = stack.duration_s * (stack.ticks.saturating_sub(1)) as f64
-            / stack.ticks.max(1) as f64;
+        let ticks_s =
+            stack.duration_s * (stack.ticks.saturating_sub(1)) as f64 / stack.ticks.max(1) as f64;
         println!(
             "  while ticking : {:8.2} s simulated in {:6.2} s wall  ({:5.1}x real time, first to last tick of the trace)",
             ticks_s,
