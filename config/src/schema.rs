@@ -641,6 +641,10 @@ impl Default for Sensors {
 pub struct Sim {
     /// Solver iterations (rapier substeps) per physics step.
     pub solver_iterations: u32,
+    /// Constraint (PGS) passes within each solver iteration.
+    pub pgs_iterations: u32,
+    /// Position-stabilisation passes within each solver iteration.
+    pub stabilization_iterations: u32,
     /// Seconds of simulated settling (zero torque, brakes on) before tick 0.
     pub settle_s: f64,
     /// Rover start position [x, y] (z is found by dropping it onto the ground).
@@ -666,6 +670,8 @@ impl Default for Sim {
     fn default() -> Self {
         Self {
             solver_iterations: 8,
+            pgs_iterations: 1,
+            stabilization_iterations: 1,
             settle_s: 1.0,
             start_xy_m: [0.0, 0.0],
             start_yaw_deg: 0.0,
@@ -952,8 +958,17 @@ impl LaunchConfig {
         positive("sensors.tactile_full_scale_n", n.tactile_full_scale_n)?;
         range("sensors.tactile_noise", n.tactile_noise, 0.0, 0.5)?;
 
-        if !(1..=100).contains(&self.sim.solver_iterations) {
-            return Err(("sim.solver_iterations".into(), "must be in [1, 100]".into()));
+        for (key, n) in [
+            ("sim.solver_iterations", self.sim.solver_iterations),
+            ("sim.pgs_iterations", self.sim.pgs_iterations),
+            (
+                "sim.stabilization_iterations",
+                self.sim.stabilization_iterations,
+            ),
+        ] {
+            if !(1..=100).contains(&n) {
+                return Err((key.into(), "must be in [1, 100]".into()));
+            }
         }
         range("sim.settle_s", self.sim.settle_s, 0.0, 60.0)?;
         finite("sim.start_xy_m", &self.sim.start_xy_m)?;

@@ -192,6 +192,8 @@ impl Simulator {
         ip.friction_in_bias_pass = true;
         ip.normalized_prediction_distance = PREDICTION_M as Real;
         ip.length_unit = 1.0;
+        ip.num_internal_pgs_iterations = cfg.sim.pgs_iterations.max(1) as usize;
+        ip.num_internal_stabilization_iterations = cfg.sim.stabilization_iterations.max(1) as usize;
 
         world.insert_collider(
             terrain.collider().collision_groups(InteractionGroups::new(
