@@ -75,7 +75,7 @@ impl Default for Stack {
         Self {
             mode: TimeMode::Lockstep,
             control_hz: 100.0,
-            physics_hz: 1000.0,
+            physics_hz: 300.0,
             prefix: "rover".into(),
             seed: 1,
             distance_m: 1.0,
@@ -669,9 +669,9 @@ pub enum WheelContacts {
 impl Default for Sim {
     fn default() -> Self {
         Self {
-            solver_iterations: 8,
-            pgs_iterations: 1,
-            stabilization_iterations: 1,
+            solver_iterations: 4,
+            pgs_iterations: 8,
+            stabilization_iterations: 8,
             settle_s: 1.0,
             start_xy_m: [0.0, 0.0],
             start_yaw_deg: 0.0,

@@ -4,8 +4,8 @@ use super::*;
 fn empty_file_gives_documented_defaults() {
     let cfg = from_str("", "empty.toml", &[]).unwrap();
     assert_eq!(cfg.stack.control_hz, 100.0);
-    assert_eq!(cfg.stack.physics_hz, 1000.0);
-    assert_eq!(cfg.stack.substeps(), 10);
+    assert_eq!(cfg.stack.physics_hz, 300.0);
+    assert_eq!(cfg.stack.substeps(), 3);
     assert_eq!(cfg.rover.body_mass_kg, 7.4);
     assert_eq!(cfg.rover.wheel_diameter_m, 0.15);
     assert_eq!(cfg.controller.speed_mps, 0.1);
