@@ -1,5 +1,5 @@
 //! Convergence of a 2 m type-1 run: total slip S (eq. 9) against physics rate and solver
-//! iterations.
+//! iterations (the launch defaults' constraint and stabilisation passes per iteration).
 //!
 //! `cargo run --release -p simulator --example converge -- [DISTANCE_M] [SEED]`
 use simulator::{Simulator, blank_hw_sensors, blank_truth, drive::SpeedHold};
@@ -34,14 +34,12 @@ fn main() {
     let dist: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(2.0);
     let seed: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
     for (hz, it) in [
+        (300.0, 4),
+        (600.0, 4),
+        (1200.0, 4),
+        (200.0, 4),
         (1000.0, 8),
         (2000.0, 8),
-        (4000.0, 8),
-        (1000.0, 4),
-        (500.0, 8),
-        (500.0, 4),
-        (300.0, 4),
-        (200.0, 4),
     ] {
         let (s, t, w) = run(hz, it, dist, seed);
         println!("physics {hz:>6} Hz, {it} iterations: S = {s:.4} m over {t:.2} s (wall {w:.2} s)");
