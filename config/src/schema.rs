@@ -519,7 +519,7 @@ impl Default for Optimiser {
 pub struct Model {
     /// Keep the fork and bogie link weights in the quasi-static model (the default). The paper
     /// neglects them; here they are 8% of the rover's weight, and without them the model's normal
-    /// forces miss the physics by up to 5.4% of the weight on some poses (`rover validate-model`).
+    /// forces miss the physics by up to 6% of the weight on some poses (`rover validate-model`).
     pub include_link_weights: bool,
 }
 

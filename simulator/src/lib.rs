@@ -70,13 +70,13 @@
 //!   rover-sized scene), warm-started (`warmstart_joints`), limits on the fork and bogies.
 //!   The wheel joints carry no motor except while the watchdog brakes.
 //! - **Step and iterations**: one physics step is `1/stack.physics_hz` with
-//!   `sim.solver_iterations` solver iterations (rapier's internal substeps); default 1 kHz / 8.
-//!   The total slip S (eq. 9) of a 2 m type-1 run converges long before that
-//!   (`examples/converge.rs`, seed 1: 0.985 m at 1 kHz / 8, 0.983 m at 2 kHz, 0.982 m at
-//!   500 Hz / 4, 0.956 m at 200 Hz / 4; the test suite asserts < 5 % for halving the step). What
-//!   the small step buys is statics: a braked rover at rest on flat ground creeps at a speed set
-//!   by the solver's substep (0.16 mm/s at 1 kHz / 8, 0.5 mm/s at 1 kHz / 4 or 500 Hz / 8,
-//!   3.8 mm/s at 300 Hz / 4), and the resting tests allow 0.2 mm/s.
+//!   `sim.solver_iterations` rapier substeps, each of `sim.pgs_iterations` constraint and
+//!   `sim.stabilization_iterations` position-correction passes; default 300 Hz / 4 / 8 / 8. The
+//!   total slip S (eq. 9) of a 2 m type-1 run converges (`examples/converge.rs`, seed 1: 0.993 m
+//!   at the default, 0.991 m at 600 Hz, 0.987 m at 1 kHz / 8; the test suite asserts < 5 % for
+//!   halving the step). What chose the passes is statics: with one pass per substep a braked rover
+//!   at rest creeps at a speed set by the substep (3.8 mm/s at 300 Hz / 4, 0.16 mm/s at 1 kHz / 8);
+//!   at the default it creeps 0.05 mm/s and `rover validate-model` poses move < 0.5 mm in 2 s.
 //! - **Ground shapes**: flat ground and slopes are exact half-spaces (parry's half-space vs
 //!   cylinder contact is analytic: the rim line, no GJK); profiles are triangle strips through
 //!   their vertices; 3D terrains are heightfields. `FIX_INTERNAL_EDGES` on meshes/heightfields.
@@ -94,11 +94,10 @@
 //!   contact recycling off (fresh contacts every step for the tactile emulation), prediction
 //!   distance [`PREDICTION_M`] (5 mm instead of 2 cm: fewer terrain triangles per wheel).
 //! - Only the wheels and the body box collide, and only with the terrain.
-//! - **Costs** (this 2-core machine, default config, varying with the machine's load): ≈ 85–130
-//!   µs per physics step on flat, slope and type-1 ground (8–12× real time for the simulator
-//!   alone; 4 iterations take ≈ 60 % of that); heightfields ≈ 150–170 µs at 2 cm spacing with
-//!   [`wheel_ground`] (0.7–0.9 ms with parry's GJK against every triangle under each wheel).
-//!   See [`perf`] and `docs/PERFORMANCE.md`.
+//! - **Costs** (this 2-core machine, default config, varying with the machine's load): ≈ 130–160
+//!   µs per physics step on flat and type-1 ground (20–26× real time for the simulator alone),
+//!   ≈ 275 µs on type 2 at 2 cm spacing with [`wheel_ground`] (12×). See [`perf`] and
+//!   `docs/PERFORMANCE.md`.
 //!
 //! # Tactile estimator
 //! The sensors emulate a tyre: each contact point's normal force is shared by the two nearest

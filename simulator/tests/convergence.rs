@@ -1,8 +1,7 @@
 //! The default physics step is small enough: halving it changes the total slip S (eq. 9) of a
-//! 2 m type-1 run by less than 5 %. (`examples/converge.rs`, seed 1: 0.985 m at the default
-//! 1 kHz / 8 iterations, 0.983 m at 2 kHz, 0.986 m at 4 kHz; 500 Hz / 4 iterations 0.982 m,
-//! 200 Hz / 4 iterations 0.956 m. S converges at far coarser steps than the default; what the
-//! default buys is statics, see `docs/PERFORMANCE.md`.)
+//! 2 m type-1 run by less than 5 %. (`examples/converge.rs`, seed 1: 0.993 m at the default
+//! 300 Hz, 0.991 m at 600 Hz, 0.988 m at 1.2 kHz, 0.987 m at 1 kHz / 8 substeps. S converges at
+//! far coarser steps than statics do; see `docs/PERFORMANCE.md`.)
 
 use rover_config::{LaunchConfig, TerrainKind};
 use simulator::{Simulator, blank_hw_sensors, blank_truth, drive::SpeedHold};

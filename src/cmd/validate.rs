@@ -29,17 +29,16 @@
 //! the 50 poses move 1.0–1.2 mm in 2 s, the encoder quantisation (0.1 mm per count) driving the
 //! loop. The model under test sees only the estimated state.
 //!
-//! # Results (default seed, 50 poses, this 2-core machine: about 20 s)
-//! - The default launch (link weights modelled): worst normal force error 3.6 % of the weight
-//!   for the estimated state (3.6 % for the true state), worst drift 0.58 mm, the velocity loop's
-//!   correction 0.19 % of the weight (median; worst 1.7 %). PASS.
-//! - `--set model.include_link_weights=false` (the paper's model): worst 5.35 % (on a bogie
-//!   wheel), correction 0.44 % (median): FAIL. The simulated rover carries 1.1 kg of fork and
-//!   bogie links (8 % of its weight); the model without them puts too little load on the bogie
-//!   wheels (the bogie links hang on their pivots) and asks for 8 % too little holding traction
-//!   on slopes.
-//! - `--hold torques`: 37 of 50 poses move more than 1 mm in 2 s (median 2.4 mm; poses on
-//!   crests run away, up to 0.46 m).
+//! # Results (default seed, 50 poses, this 2-core machine: about 10 s)
+//! - The default launch (link weights modelled): worst normal force error 3.3 % of the weight
+//!   for the estimated state (3.3 % for the true state), worst drift 0.48 mm, the velocity loop's
+//!   correction 0.22 % of the weight (median; worst 0.8 %). PASS.
+//! - `--set model.include_link_weights=false` (the paper's model): worst 6.1 %: FAIL. The
+//!   simulated rover carries 1.1 kg of fork and bogie links (8 % of its weight); the model without
+//!   them puts too little load on the bogie wheels (the bogie links hang on their pivots) and asks
+//!   for 8 % too little holding traction on slopes.
+//! - `--hold torques`: 34 of 50 poses move more than 1 mm in 2 s (median 1.8 mm; poses on
+//!   crests run away, up to 0.23 m).
 //!
 //! # Poses
 //! Half on type-1 and half on type-2 terrains ([`POSES_PER_TERRAIN`] poses per terrain seed,
