@@ -25,9 +25,9 @@
 //! at contact angles of 5–15° leave the traction balance off by 0.2–1 % of the weight, while
 //! 1 mm in 2 s allows about 0.25 %. The paper's answer to exactly this is its velocity loop
 //! (section V); it is used here with Vd = 0. The loop is fed the simulator's true speed: fed the
-//! estimator's speed (unbiased at rest since the estimator learns its accelerometer bias), 3 of
-//! the 50 poses move 1.0–1.2 mm in 2 s, the encoder quantisation (0.1 mm per count) driving the
-//! loop. The model under test sees only the estimated state.
+//! estimator's speed (unbiased at rest since the estimator learns its accelerometer bias), one of
+//! the 50 poses moves 1.06 mm in 2 s and three more 0.9–1.0 mm, the encoder quantisation (0.1 mm
+//! per count) driving the loop. The model under test sees only the estimated state.
 //!
 //! # Results (default seed, 50 poses, this 2-core machine: about 10 s)
 //! - The default launch (link weights modelled): worst normal force error 3.3 % of the weight
