@@ -48,7 +48,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "whole stack     : {:8.2} s simulated in {:6.2} s wall  ({:5.1}x real time, start-up and stop included)",
         stack.duration_s, stack.wall_time_s, stack_rtf
     );
-    if let Some(ticking) = ticking_wall_s(&stack.mcap) {
+    if let Some(ticking) = stack.ticking_wall_s {
         let ticks_s =
             stack.duration_s * (stack.ticks.saturating_sub(1)) as f64 / stack.ticks.max(1) as f64;
         println!(
@@ -68,17 +68,4 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// Wall time from the first to the last tick of a trace (s): the stack's speed without its
-/// start-up and shutdown. `None` if the trace cannot be read or holds fewer than two ticks.
-fn ticking_wall_s(mcap: &str) -> Option<f64> {
-    let trace = recorder::read_trace(std::path::Path::new(mcap)).ok()?;
-    let stamps: Vec<f64> = trace
-        .messages(shm_types::HW_SENSORS.name)
-        .iter()
-        .filter_map(|m| m.value["header"]["stamp_ns"].as_f64())
-        .collect();
-    let (first, last) = (stamps.first()?, stamps.last()?);
-    (stamps.len() > 1 && last > first).then(|| (last - first) * 1e-9)
 }

@@ -46,6 +46,9 @@ pub struct Summary {
     pub peak_abs_torque_nm: Option<f64>,
     /// Sensor sample to motor command latency per tick (µs): median, p99, max, from the trace.
     pub latency_us: Option<[f64; 3]>,
+    /// Wall time from the first to the last tick of the trace (s): the run without its start-up
+    /// and shutdown.
+    pub ticking_wall_s: Option<f64>,
     /// The MCAP trace (empty when the recorder was disabled).
     pub mcap: String,
     /// Wall-clock time of the run, start-up to stop (s).
@@ -104,6 +107,7 @@ impl Summary {
             mean_abs_torque_nm: None,
             peak_abs_torque_nm: None,
             latency_us: None,
+            ticking_wall_s: None,
             mcap: if cfg.enabled("recorder") {
                 cfg.recorder.path.clone()
             } else {
@@ -120,7 +124,7 @@ impl Summary {
         }
     }
 
-    /// Adds the torque statistics of the recorded trace (applied motor torques per tick).
+    /// Adds what the recorded trace shows: applied motor torques, chain latency, ticking time.
     pub fn add_trace_stats(&mut self, trace: &recorder::Trace) {
         let mut sum = 0.0;
         let mut n = 0usize;
@@ -139,6 +143,12 @@ impl Summary {
             self.peak_abs_torque_nm = Some(peak);
         }
         self.latency_us = quantiles(chain_latencies_us(trace)).map(|(m, p, x)| [m, p, x]);
+        let stamps = trace.messages(shm_types::HW_SENSORS.name);
+        let stamp = |m: Option<&recorder::TraceMessage>| m?.value["header"]["stamp_ns"].as_f64();
+        self.ticking_wall_s = match (stamp(stamps.first()), stamp(stamps.last())) {
+            (Some(a), Some(b)) if b > a => Some((b - a) * 1e-9),
+            _ => None,
+        };
     }
 
     /// The human-readable table.
