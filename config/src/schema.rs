@@ -357,12 +357,20 @@ pub struct FrictionPatch {
     pub friction: f64,
 }
 
+impl FrictionPatch {
+    /// Whether world (x, y) lies in the patch (edges included).
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        (self.x_m[0]..=self.x_m[1]).contains(&x) && (self.y_m[0]..=self.y_m[1]).contains(&y)
+    }
+}
+
 impl Terrain {
-    /// The friction coefficient of the ground at world (x, y).
+    /// The friction coefficient of the ground at world (x, y): the first patch holding it, else
+    /// `friction`.
     pub fn friction_at(&self, x: f64, y: f64) -> f64 {
         self.friction_patches
             .iter()
-            .find(|p| (p.x_m[0]..=p.x_m[1]).contains(&x) && (p.y_m[0]..=p.y_m[1]).contains(&y))
+            .find(|p| p.contains(x, y))
             .map_or(self.friction, |p| p.friction)
     }
 }

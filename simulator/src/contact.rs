@@ -149,8 +149,8 @@ pub struct WheelContactHook {
     pub half_width: Real,
     /// Heightfield contacts come exact from [`crate::wheel_ground`]: leave them alone.
     pub exact_heightfields: bool,
-    /// Ground rectangles ([x0, x1, y0, y1], world) with their own friction, first match wins.
-    pub patches: Vec<([Real; 4], Real)>,
+    /// Ground rectangles with their own friction (`terrain.friction_patches`), first match wins.
+    pub patches: Vec<rover_config::FrictionPatch>,
 }
 
 fn perp(v: Vec3, a: Vec3) -> Option<Vec3> {
@@ -261,12 +261,9 @@ impl WheelContactHook {
             .map(|sc| if wheel_is_1 { sc.anchor2 } else { sc.anchor1 })
             .fold(Vec3::ZERO, |a, p| a + p);
         let p = sum / n as Real;
-        if let Some((_, f)) = self
-            .patches
-            .iter()
-            .find(|(r, _)| (r[0]..=r[1]).contains(&p.x) && (r[2]..=r[3]).contains(&p.y))
-        {
-            *m.friction = *f;
+        let (x, y) = (f64::from(p.x), f64::from(p.y));
+        if let Some(patch) = self.patches.iter().find(|r| r.contains(x, y)) {
+            *m.friction = patch.friction as Real;
         }
     }
 }

@@ -219,15 +219,7 @@ impl Simulator {
             radius: geom.radius as Real,
             half_width: (0.5 * geom.width) as Real,
             exact_heightfields: analytic,
-            patches: cfg
-                .terrain
-                .friction_patches
-                .iter()
-                .map(|p| {
-                    let r = [p.x_m[0], p.x_m[1], p.y_m[0], p.y_m[1]];
-                    (r.map(|v| v as Real), p.friction as Real)
-                })
-                .collect(),
+            patches: cfg.terrain.friction_patches.clone(),
         };
 
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.stack.seed);
