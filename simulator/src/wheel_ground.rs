@@ -412,6 +412,20 @@ fn wheel_on_grid(
     Ok(())
 }
 
+/// The touches among `first` and `second` that lie within `prediction`, in that order, and their
+/// count; `None` if neither does.
+fn within(prediction: Real, first: Touch, second: Option<Touch>) -> Option<([Touch; 2], usize)> {
+    let mut out = [first, first];
+    let mut count = 0;
+    for t in std::iter::once(first).chain(second) {
+        if t.dist <= prediction {
+            out[count] = t;
+            count += 1;
+        }
+    }
+    (count > 0).then_some((out, count))
+}
+
 /// A wheel in the heightfield's frame: centre, unit axle, radius, half-width.
 #[derive(Debug, Clone, Copy)]
 struct Wheel {
@@ -478,15 +492,8 @@ impl Wheel {
                 dist,
             }
         };
-        let mut out = [touch(lo), touch(hi)];
-        let mut count = if hi - lo > 1e-5 { 2 } else { 1 };
-        if out[0].dist > prediction {
-            out[0] = out[1];
-            count -= 1;
-        } else if count == 2 && out[1].dist > prediction {
-            count = 1;
-        }
-        (count > 0 && out[0].dist <= prediction).then_some((n, out, count))
+        let second = (hi - lo > 1e-5).then(|| touch(hi));
+        within(prediction, touch(lo), second).map(|(t, count)| (n, t, count))
     }
 
     /// Contacts of the ground edge `q0`–`q1` with the rim within `prediction`: the normal from the
@@ -546,15 +553,7 @@ impl Wheel {
             let (n, a) = touch(s);
             (n, a, None)
         };
-        let mut out = [first, first];
-        let mut count = 0;
-        for t in std::iter::once(first).chain(second) {
-            if t.dist <= prediction {
-                out[count] = t;
-                count += 1;
-            }
-        }
-        (count > 0).then_some((n, out, count))
+        within(prediction, first, second).map(|(t, count)| (n, t, count))
     }
 
     /// The contact of a ground point with the wheel within `prediction`: the normal from the
