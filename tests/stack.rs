@@ -100,6 +100,90 @@ fn lockstep_runs_are_deterministic() {
     assert_clean(&b);
 }
 
+/// Per tick, the torques the simulator reports it applied over the period before (truth of tick
+/// k + 1) and the motor commands of each tick.
+fn applied_and_commanded(run: &Run) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let trace = recorder::read_trace(&run.mcap()).unwrap();
+    let of = |topic: &str, field: &str| -> Vec<Vec<f64>> {
+        trace
+            .messages(topic)
+            .iter()
+            .map(|m| f64s(&m.value[field]))
+            .collect()
+    };
+    (
+        of("sim/truth", "applied_torque_nm"),
+        of("rover/hw/motors", "torque_nm"),
+    )
+}
+
+/// Equal torques up to the rounding of the simulator's saturation (1e-12 N·m).
+fn same(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12)
+}
+
+#[test]
+fn delayed_commands_act_one_period_late_and_stay_deterministic() {
+    // Without the DC motor curve the simulator applies each command exactly, so the trace shows
+    // which tick's command acted over which period.
+    let sets = [
+        "stack.distance_m=0.3",
+        "stack.seed=11",
+        "rover.motor_no_load_speed_rad_s=0",
+    ];
+    let delayed = [&sets[..], &["stack.command_delay_ticks=1"]].concat();
+    let (mut now, mut a, mut b) = (
+        Run::new("delay_0"),
+        Run::new("delay_1a"),
+        Run::new("delay_1b"),
+    );
+    assert!(now.run(&sets, LIMIT).0);
+    assert!(a.run(&delayed, LIMIT).0);
+    assert!(b.run(&delayed, LIMIT).0);
+
+    let (applied, cmd) = applied_and_commanded(&now);
+    assert!(applied.len() > 100 && cmd.len() >= applied.len() - 1);
+    for k in 0..applied.len() - 1 {
+        assert!(
+            same(&applied[k + 1], &cmd[k]),
+            "period {k}: its own tick's command"
+        );
+    }
+    let (applied, cmd) = applied_and_commanded(&a);
+    assert!(applied.len() > 100);
+    assert!(
+        applied[1].iter().all(|m| m.abs() < 0.05),
+        "period 0 braked: {:?}",
+        applied[1]
+    );
+    for k in 1..applied.len() - 1 {
+        assert!(
+            same(&applied[k + 1], &cmd[k - 1]),
+            "period {k}: the previous tick's command"
+        );
+    }
+    assert!(
+        cmd.iter().flatten().any(|m| m.abs() > 0.1),
+        "the rover was driven"
+    );
+
+    let ta = recorder::read_trace(&a.mcap()).unwrap();
+    let tb = recorder::read_trace(&b.mcap()).unwrap();
+    for topic in ALL_TOPICS {
+        let pa = recorder::payloads_without_stamps(&ta, topic.name);
+        assert!(!pa.is_empty(), "{} empty", topic.name);
+        assert_eq!(
+            pa,
+            recorder::payloads_without_stamps(&tb, topic.name),
+            "{}",
+            topic.name
+        );
+    }
+    for run in [&now, &a, &b] {
+        assert_clean(run);
+    }
+}
+
 #[test]
 fn rover_holds_still_on_a_ten_degree_slope() {
     let mut run = Run::new("hold");

@@ -68,6 +68,10 @@ pub struct Stack {
     pub lockstep_timeout_ms: f64,
     /// Wall-clock seconds the launcher waits for all processes to connect before giving up.
     pub startup_timeout_s: f64,
+    /// Lockstep: the motor command of tick k acts over period k + `command_delay_ticks` (0 or 1).
+    /// With 1 the simulator steps period k while the stack computes tick k's command, so both
+    /// run at once, at the price of one control period of actuation latency.
+    pub command_delay_ticks: u32,
 }
 
 impl Default for Stack {
@@ -75,13 +79,14 @@ impl Default for Stack {
         Self {
             mode: TimeMode::Lockstep,
             control_hz: 100.0,
-            physics_hz: 300.0,
+            physics_hz: 100.0,
             prefix: "rover".into(),
             seed: 1,
             distance_m: 1.0,
             duration_s: 60.0,
             lockstep_timeout_ms: 100.0,
             startup_timeout_s: 20.0,
+            command_delay_ticks: 0,
         }
     }
 }
@@ -677,8 +682,8 @@ pub enum WheelContacts {
 impl Default for Sim {
     fn default() -> Self {
         Self {
-            solver_iterations: 4,
-            pgs_iterations: 8,
+            solver_iterations: 6,
+            pgs_iterations: 16,
             stabilization_iterations: 8,
             settle_s: 1.0,
             start_xy_m: [0.0, 0.0],
@@ -799,6 +804,12 @@ impl LaunchConfig {
             60_000.0,
         )?;
         range("stack.startup_timeout_s", s.startup_timeout_s, 0.1, 600.0)?;
+        range(
+            "stack.command_delay_ticks",
+            s.command_delay_ticks.into(),
+            0.0,
+            1.0,
+        )?;
 
         for (i, p) in self.processes.iter().enumerate() {
             if !PROCESS_NAMES.contains(&p.name.as_str()) {

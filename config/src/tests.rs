@@ -4,8 +4,9 @@ use super::*;
 fn empty_file_gives_documented_defaults() {
     let cfg = from_str("", "empty.toml", &[]).unwrap();
     assert_eq!(cfg.stack.control_hz, 100.0);
-    assert_eq!(cfg.stack.physics_hz, 300.0);
-    assert_eq!(cfg.stack.substeps(), 3);
+    assert_eq!(cfg.stack.physics_hz, 100.0);
+    assert_eq!(cfg.stack.substeps(), 1);
+    assert_eq!(cfg.stack.command_delay_ticks, 0);
     assert_eq!(cfg.rover.body_mass_kg, 7.4);
     assert_eq!(cfg.rover.wheel_diameter_m, 0.15);
     assert_eq!(cfg.controller.speed_mps, 0.1);
@@ -45,6 +46,15 @@ fn physics_rate_must_be_a_multiple() {
         .unwrap_err()
         .to_string();
     assert!(msg.contains("stack.physics_hz"), "{msg}");
+}
+
+#[test]
+fn command_delay_is_zero_or_one_tick() {
+    let msg = from_str("[stack]\ncommand_delay_ticks = 2\n", "d.toml", &[])
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("stack.command_delay_ticks"), "{msg}");
+    assert!(from_str("[stack]\ncommand_delay_ticks = 1\n", "d.toml", &[]).is_ok());
 }
 
 #[test]

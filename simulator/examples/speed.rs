@@ -1,6 +1,6 @@
 //! Times the simulator alone (no IPC) on a terrain kind.
 //!
-//! `cargo run --release -p simulator --example speed -- [flat|slope|type1|type2] [SECONDS] [SPACING_M] [PHYSICS_HZ] [SOLVER_ITERATIONS]`
+//! `cargo run --release -p simulator --example speed -- [flat|slope|type1|type2] [SECONDS] [SPACING_M] [PHYSICS_HZ] [SUBSTEPS] [PGS] [STAB]`
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let mut cfg = rover_config::LaunchConfig::default();
@@ -20,6 +20,12 @@ fn main() {
     }
     if let Some(n) = args.get(5).and_then(|s| s.parse().ok()) {
         cfg.sim.solver_iterations = n;
+    }
+    if let Some(n) = args.get(6).and_then(|s| s.parse().ok()) {
+        cfg.sim.pgs_iterations = n;
+    }
+    if let Some(n) = args.get(7).and_then(|s| s.parse().ok()) {
+        cfg.sim.stabilization_iterations = n;
     }
     match simulator::perf::measure_speed(&cfg, secs) {
         Ok(r) => println!("{:?}: {r:#?}", cfg.terrain.kind),

@@ -367,6 +367,12 @@ impl Simulator {
         }
     }
 
+    /// One control period still braked as while settling, not counted as a missed command: the
+    /// period before the first motor command when commands act one period late.
+    pub fn step_settled(&mut self) {
+        self.advance(Drive::Watchdog(SafeState::Brake));
+    }
+
     /// One control period with the given motor torques (N·m, saturated, non-finite as 0).
     pub fn step_torques(&mut self, torque_nm: &[f64; WHEELS]) {
         let m = self.p.torque_max;

@@ -1,5 +1,7 @@
 //! The simulator process: plays the rover hardware. In lockstep it is the clock: publish tick k,
-//! wait (bounded) for the motor command of tick k, step one control period. In real time it steps
+//! wait (bounded) for the motor command of tick k, step one control period. With
+//! `stack.command_delay_ticks = 1` it steps period k with tick k−1's command right after
+//! publishing, while the stack computes tick k's, and then waits for it. In real time it steps
 //! against the wall clock and applies the newest motor command.
 
 use super::Ctx;
@@ -20,6 +22,10 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     let mut truth = SimTruth::default();
     let wait = 4 * ctx.timeout();
     let mut metronome = (!ctx.lockstep()).then(|| Metronome::new(ctx.period()));
+    let delayed = ctx.lockstep() && ctx.cfg.stack.command_delay_ticks > 0;
+    // Delayed commands: the command that acts over the coming period (`None` until tick 0's
+    // command is waited for, then whatever arrived in time: a miss brakes as the watchdog does).
+    let mut pending: Option<Option<HwMotors>> = None;
     while !terminating() {
         let tick = sim.tick();
         let origin = monotonic_ns();
@@ -35,6 +41,14 @@ pub fn main(ctx: &Ctx) -> Result<()> {
                 let _ = motors_in.latest()?;
             }
             break;
+        }
+        if delayed {
+            match pending.take() {
+                None => sim.step_settled(),
+                Some(cmd) => sim.step(cmd.as_ref()),
+            }
+            pending = Some(motors_in.wait_until(wait, |m| m.header.tick == tick)?);
+            continue;
         }
         let cmd = match metronome.as_mut() {
             None => motors_in.wait_until(wait, |m| m.header.tick == tick)?,
