@@ -34,12 +34,12 @@ fn main() {
     let dist: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(2.0);
     let seed: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
     for (hz, it) in [
+        (100.0, 6),
+        (200.0, 6),
+        (400.0, 6),
+        (100.0, 12),
         (300.0, 4),
-        (600.0, 4),
-        (1200.0, 4),
-        (200.0, 4),
         (1000.0, 8),
-        (2000.0, 8),
     ] {
         let (s, t, w) = run(hz, it, dist, seed);
         println!("physics {hz:>6} Hz, {it} iterations: S = {s:.4} m over {t:.2} s (wall {w:.2} s)");

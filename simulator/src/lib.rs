@@ -71,12 +71,14 @@
 //!   The wheel joints carry no motor except while the watchdog brakes.
 //! - **Step and iterations**: one physics step is `1/stack.physics_hz` with
 //!   `sim.solver_iterations` rapier substeps, each of `sim.pgs_iterations` constraint and
-//!   `sim.stabilization_iterations` position-correction passes; default 300 Hz / 4 / 8 / 8. The
-//!   total slip S (eq. 9) of a 2 m type-1 run converges (`examples/converge.rs`, seed 1: 0.993 m
-//!   at the default, 0.991 m at 600 Hz, 0.987 m at 1 kHz / 8; the test suite asserts < 5 % for
-//!   halving the step). What chose the passes is statics: with one pass per substep a braked rover
-//!   at rest creeps at a speed set by the substep (3.8 mm/s at 300 Hz / 4, 0.16 mm/s at 1 kHz / 8);
-//!   at the default it creeps 0.05 mm/s and `rover validate-model` poses move < 0.5 mm in 2 s.
+//!   `sim.stabilization_iterations` position-correction passes; default 100 Hz / 6 / 16 / 8, one
+//!   step per control tick (a step's contact and constraint setup is paid once per tick). The
+//!   total slip S (eq. 9) of a 2 m type-1 run converges at every setting tried
+//!   (`examples/settings.rs`, seed 1: 0.999 m at the default, 0.992 m at twice the rate; the test
+//!   suite asserts < 5 % for halving the step). What chose the passes is statics: with one pass
+//!   per substep a braked rover at rest creeps at a speed set by the substep (3.8 mm/s at
+//!   300 Hz / 4, 0.16 mm/s at 1 kHz / 8); at the default it creeps 0.17 mm/s and
+//!   `rover validate-model` poses move < 0.6 mm in 2 s (5 substeps, or 8 of 8+8 passes, fail).
 //! - **Ground shapes**: flat ground and slopes are exact half-spaces (parry's half-space vs
 //!   cylinder contact is analytic: the rim line, no GJK); profiles are triangle strips through
 //!   their vertices; 3D terrains are heightfields. `FIX_INTERNAL_EDGES` on meshes/heightfields.
@@ -94,9 +96,9 @@
 //!   contact recycling off (fresh contacts every step for the tactile emulation), prediction
 //!   distance [`PREDICTION_M`] (5 mm instead of 2 cm: fewer terrain triangles per wheel).
 //! - Only the wheels and the body box collide, and only with the terrain.
-//! - **Costs** (this 2-core machine, default config, varying with the machine's load): ≈ 130–160
-//!   µs per physics step on flat and type-1 ground (20–26× real time for the simulator alone),
-//!   ≈ 275 µs on type 2 at 2 cm spacing with [`wheel_ground`] (12×). See [`perf`] and
+//! - **Costs** (this 2-core machine, default config, varying with the machine's load): ≈ 250–320
+//!   µs per control tick on flat and type-1 ground (30–40× real time for the simulator alone),
+//!   ≈ 500 µs on type 2 at 2 cm spacing with [`wheel_ground`] (20×). See [`perf`] and
 //!   `docs/PERFORMANCE.md`.
 //!
 //! # Tactile estimator
