@@ -75,6 +75,41 @@ fn flat_run_drives_one_metre_and_records_every_tick() {
         assert!(v["solve_ns"].as_u64().unwrap() > 0);
         assert!(v["lower_bound"].as_f64().unwrap() <= mu + 1e-9);
     }
+    // Per tick, the five hops from the simulator's sample to the motor command add up to at most
+    // the end-to-end latency, which also counts the simulator's sensing before it stamps.
+    let hops = recorder::hop_latencies_us(&trace);
+    assert_eq!(
+        hops.len(),
+        6,
+        "{:?}",
+        hops.iter().map(|h| &h.0).collect::<Vec<_>>()
+    );
+    let chain = recorder::chain_latencies_us(&trace);
+    for (label, v) in &hops[..5] {
+        assert_eq!(v.len() as u64, ticks, "{label}");
+    }
+    assert_eq!(hops[5].1.len() as u64, ticks - 1, "the simulator's turn");
+    for (k, total) in chain.iter().enumerate() {
+        let sum: f64 = hops[..5].iter().map(|(_, v)| v[k]).sum();
+        assert!(
+            sum > 0.0 && sum <= total + 1e-6,
+            "tick {k}: hops {sum} µs, chain {total} µs"
+        );
+    }
+    let report = common::rover()
+        .arg("report")
+        .arg(run.mcap())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&report.stdout);
+    assert!(report.status.success(), "{text}");
+    for line in [
+        "per hop",
+        "estimator → optimiser",
+        "motor-driver → simulator (next tick)",
+    ] {
+        assert!(text.contains(line), "report lacks {line:?}:\n{text}");
+    }
     assert_clean(&run);
 }
 

@@ -38,6 +38,7 @@
 
 pub mod compare;
 mod error;
+pub mod latency;
 pub mod reader;
 pub mod samples;
 pub mod schema;
@@ -47,6 +48,7 @@ pub mod writer;
 
 pub use compare::{Difference, WALL_CLOCK_FIELDS, first_difference, payloads_without_stamps};
 pub use error::{ReadError, RecorderError};
+pub use latency::{chain_latencies_us, hop_latencies_us};
 pub use reader::{
     ChannelInfo, MetadataRecord, RawMessage, ScanOutcome, TopicTrace, Trace, TraceMessage,
     read_trace, read_trace_bytes, scan_trace,

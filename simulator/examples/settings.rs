@@ -28,8 +28,10 @@ fn config(setting: &str) -> LaunchConfig {
     cfg
 }
 
-/// Body creep (mm/s) of a rover settled on flat ground, braked by the watchdog for 5 s.
-fn creep(cfg: &LaunchConfig) -> f64 {
+/// Body creep (mm/s) of a rover settled on flat ground, braked by the watchdog for 5 s, and the
+/// largest lateral-to-normal force ratio of its wheels at the end (an internal preload: the
+/// ground is flat and the rover symmetric, so it should be ~0).
+fn creep(cfg: &LaunchConfig) -> (f64, f64) {
     let mut sim = Simulator::new(cfg).expect("flat simulator");
     let (mut hw, mut t) = (blank_hw_sensors(), blank_truth());
     let hold = |sim: &mut Simulator, s: f64| {
@@ -43,7 +45,10 @@ fn creep(cfg: &LaunchConfig) -> f64 {
     hold(&mut sim, 4.0);
     sim.sense(&mut hw, &mut t);
     let d: f64 = (0..3).map(|k| (t.position_m[k] - p0[k]).powi(2)).sum();
-    d.sqrt() * 1e3 / 4.0
+    let preload = (0..t.normal_n.len())
+        .map(|i| t.lateral_n[i].abs() / t.normal_n[i].max(1e-9))
+        .fold(0.0, f64::max);
+    (d.sqrt() * 1e3 / 4.0, preload)
 }
 
 /// Total slip S (m) of a 2 m type-1 run (seed 1) at `rate_scale` times the setting's rate.
@@ -76,13 +81,15 @@ fn main() {
         t2.terrain.kind = TerrainKind::Type2;
         let speed = simulator::perf::measure_speed(&t2, 35.0).expect("type-2 simulator");
         let (s1, s2) = (slip(&cfg, 1.0), slip(&cfg, 2.0));
+        let creep = creep(&cfg);
         println!(
-            "{:>4} Hz / {} substeps / {}+{} passes: creep {:.3} mm/s, S {:.4} m (2x rate {:.4} m, {:+.1}%), type 2 alone {:.1}x ({:.0} µs per control tick)",
+            "{:>4} Hz / {} substeps / {}+{} passes: creep {:.3} mm/s, lateral/normal {:.3}, S {:.4} m (2x rate {:.4} m, {:+.1}%), type 2 alone {:.1}x ({:.0} µs per control tick)",
             cfg.stack.physics_hz,
             cfg.sim.solver_iterations,
             cfg.sim.pgs_iterations,
             cfg.sim.stabilization_iterations,
-            creep(&cfg),
+            creep.0,
+            creep.1,
             s1,
             s2,
             100.0 * (s1 - s2) / s2,

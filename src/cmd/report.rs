@@ -2,11 +2,13 @@
 //!
 //! Per topic: messages and tick continuity; the optimiser's achieved friction demand µ and solve
 //! time; the controller's degraded ticks; the driver's safe-state ticks; slip per wheel and the
-//! sensor-to-motor latency. Works on a trace whose recorder was killed (every closed chunk).
+//! sensor-to-motor latency, and in lockstep the latency of each hop of the chain. Works on a trace
+//! whose recorder was killed (every closed chunk).
 
-use crate::launcher::{chain_latencies_us, quantiles};
+use crate::launcher::quantiles;
 use anyhow::{Context, Result};
 use recorder::Trace;
+use recorder::{chain_latencies_us, hop_latencies_us};
 use shm_types::{ALL_TOPICS, WHEEL_NAMES};
 use std::path::PathBuf;
 
@@ -125,6 +127,15 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         println!(
             "sensor sample to motor command: median {med:.0} µs, p99 {p99:.0} µs, max {max:.0} µs"
         );
+    }
+    let hops = hop_latencies_us(&trace);
+    if !hops.is_empty() {
+        println!("per hop (publisher to publisher, each tick):");
+    }
+    for (label, v) in hops {
+        if let Some((med, p99, max)) = quantiles(v) {
+            println!("  {label:<38} median {med:>6.0} µs, p99 {p99:>6.0} µs, max {max:>7.0} µs");
+        }
     }
     Ok(())
 }

@@ -8,7 +8,7 @@
 mod summary;
 mod supervisor;
 
-pub use summary::{Summary, chain_latencies_us, quantiles};
+pub use summary::{Summary, quantiles};
 
 use crate::cmd::common::LaunchArgs;
 use anyhow::{Context, Result, bail};

@@ -142,7 +142,7 @@ impl Summary {
             self.mean_abs_torque_nm = Some(sum / n as f64);
             self.peak_abs_torque_nm = Some(peak);
         }
-        self.latency_us = quantiles(chain_latencies_us(trace)).map(|(m, p, x)| [m, p, x]);
+        self.latency_us = quantiles(recorder::chain_latencies_us(trace)).map(|(m, p, x)| [m, p, x]);
         let stamps = trace.messages(shm_types::HW_SENSORS.name);
         let stamp = |m: Option<&recorder::TraceMessage>| m?.value["header"]["stamp_ns"].as_f64();
         self.ticking_wall_s = match (stamp(stamps.first()), stamp(stamps.last())) {
@@ -198,20 +198,6 @@ impl Summary {
         }
         s
     }
-}
-
-/// Sensor sample to motor command latency of every tick of a trace (µs): each motor sample's
-/// stamp minus the origin stamp it carries.
-pub fn chain_latencies_us(trace: &recorder::Trace) -> Vec<f64> {
-    trace
-        .messages(shm_types::HW_MOTORS.name)
-        .iter()
-        .filter_map(|m| {
-            let h = &m.value["header"];
-            let (stamp, origin) = (h["stamp_ns"].as_f64()?, h["origin_ns"].as_f64()?);
-            (origin > 0.0 && stamp >= origin).then_some((stamp - origin) * 1e-3)
-        })
-        .collect()
 }
 
 /// (median, p99, max) of a sample, None when it is empty.
