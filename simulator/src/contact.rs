@@ -19,6 +19,7 @@ use rapier3d::prelude::*;
 use shm_types::TACTILE_SENSORS;
 
 use crate::math::d3;
+use crate::sim::GRAVITY;
 
 /// Half-width of the tactile kernel, in sensor spacings.
 pub const KERNEL_HALF_WIDTH: f64 = 1.0;
@@ -151,7 +152,13 @@ pub struct WheelContactHook {
     pub exact_heightfields: bool,
     /// Ground rectangles with their own friction (`terrain.friction_patches`), first match wins.
     pub patches: Vec<rover_config::FrictionPatch>,
+    /// The physics step (s): a speculative contact that cannot close within it is left out.
+    pub step_dt: Real,
 }
+
+/// Margin of a speculative contact kept in the solver beyond what the wheel can close in one
+/// step (m).
+pub const SPECULATIVE_MARGIN_M: Real = 0.001;
 
 fn perp(v: Vec3, a: Vec3) -> Option<Vec3> {
     let p = v - a * v.dot(a);
@@ -268,6 +275,37 @@ impl WheelContactHook {
     }
 }
 
+impl WheelContactHook {
+    /// Leaves out of the solver the speculative contacts (a gap within the prediction distance)
+    /// that cannot close within this step: gap > twice the wheel's approach speed at the point
+    /// times the step, plus gravity's fall over it, plus [`SPECULATIVE_MARGIN_M`]. Each distinct
+    /// normal is its own solver constraint, as dear as a touching one; on type 2 about half of a
+    /// wheel's contact normals are such gaps. Contacts that stay out are kept by the narrow
+    /// phase and rejoin the solver once the gap can close.
+    fn cull_speculative(
+        &self,
+        ctx: &mut ContactModificationContext,
+        body: RigidBodyHandle,
+        wheel_is_1: bool,
+    ) {
+        let Some(rb) = ctx.bodies.get(body) else {
+            return;
+        };
+        let (v, w, com) = (rb.linvel(), rb.angvel(), rb.center_of_mass());
+        let Some(m) = ctx.rigid_mut() else {
+            return;
+        };
+        let dt = self.step_dt;
+        let fall = GRAVITY as Real * dt * dt + SPECULATIVE_MARGIN_M;
+        let n_w2g = if wheel_is_1 { *m.normal } else { -*m.normal };
+        m.solver_contacts.retain(|sc| {
+            let p = if wheel_is_1 { sc.anchor1 } else { sc.anchor2 };
+            let approach = (v + w.cross(p - com)).dot(n_w2g).max(0.0);
+            sc.dist <= 2.0 * approach * dt + fall
+        });
+    }
+}
+
 impl PhysicsHooks for WheelContactHook {
     fn modify_solver_contacts(&self, ctx: &mut ContactModificationContext) {
         let (wheel_is_1, body, axle_local) = match self
@@ -284,6 +322,7 @@ impl PhysicsHooks for WheelContactHook {
             ctx.collider1
         };
         self.apply_patch_friction(ctx, wheel_is_1);
+        self.cull_speculative(ctx, body, wheel_is_1);
         let Some(ground_shape) = ctx.colliders.get(ground).map(|c| c.shape()) else {
             return;
         };
@@ -454,6 +493,51 @@ mod physics_tests {
             }
         }
         f
+    }
+
+    /// Solver contacts of a wheel released with its rim `gap` above flat ground, moving down at
+    /// `sink` m/s, after one 10 ms step (prediction distance 5 mm).
+    fn solver_contacts_after_one_step(gap: Real, sink: Real) -> usize {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -9.81);
+        world.integration_parameters.dt = 0.01;
+        world.integration_parameters.contact_recycling = false;
+        world.integration_parameters.normalized_prediction_distance = 0.005;
+        world.insert_collider(
+            ColliderBuilder::new(SharedShape::halfspace(Vector::Z)),
+            None,
+        );
+        let (b, c) = world.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(0.0, 0.0, 0.075 + gap))
+                .linvel(Vector::new(0.0, 0.0, -sink))
+                .can_sleep(false),
+            ColliderBuilder::cylinder(0.025, 0.075)
+                .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS),
+        );
+        let hook = WheelContactHook {
+            wheels: vec![(c, b, Vec3::Y)],
+            radius: 0.075,
+            half_width: 0.025,
+            step_dt: 0.01,
+            ..Default::default()
+        };
+        world.step_with_events(&hook, &());
+        world
+            .narrow_phase
+            .contact_pairs_with(c)
+            .flat_map(|p| p.solver_manifolds().iter())
+            .map(|m| m.data.solver_contacts.len())
+            .sum()
+    }
+
+    #[test]
+    fn speculative_contacts_stay_out_of_the_solver_until_their_gap_can_close() {
+        // At rest a 3 mm gap cannot close in 10 ms (gravity: 1 mm, margin 1 mm); a 1 mm gap can.
+        assert_eq!(solver_contacts_after_one_step(0.003, 0.0), 0);
+        assert_eq!(solver_contacts_after_one_step(0.001, 0.0), 2);
+        // Sinking at 0.2 m/s the wheel can cover 4 mm in the step: the 3 mm gap stays in.
+        assert_eq!(solver_contacts_after_one_step(0.003, 0.2), 2);
     }
 
     #[test]

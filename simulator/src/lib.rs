@@ -92,13 +92,17 @@
 //!   rim geometry and the exact face plane; edge contacts (step corners) keep parry's points.
 //! - **Contacts**: Coulomb friction model (one friction cone per point, so per-point friction
 //!   impulses are exact), friction also in the solver's bias pass (without it, joint position
-//!   corrections drag friction-locked wheels and leave internal lateral preloads near µN),
+//!   corrections drag friction-locked wheels and leave a braked rover at rest with lateral wheel
+//!   preloads of 0.4–0.7 of their normal force at friction 0.7, against 0.04 with it;
+//!   `examples/settings.rs`),
 //!   contact recycling off (fresh contacts every step for the tactile emulation), prediction
-//!   distance [`PREDICTION_M`] (5 mm instead of 2 cm: fewer terrain triangles per wheel).
+//!   distance [`PREDICTION_M`] (5 mm instead of 2 cm: fewer terrain triangles per wheel). A
+//!   wheel's speculative contacts whose gap cannot close within the step stay out of the solver
+//!   (about half of a type-2 wheel's contact normals; the step costs 6–10% less).
 //! - Only the wheels and the body box collide, and only with the terrain.
 //! - **Costs** (this 2-core machine, default config, varying with the machine's load): ≈ 250–320
 //!   µs per control tick on flat and type-1 ground (30–40× real time for the simulator alone),
-//!   ≈ 500 µs on type 2 at 2 cm spacing with [`wheel_ground`] (20×). See [`perf`] and
+//!   ≈ 460 µs on type 2 at 2 cm spacing with [`wheel_ground`] (22×). See [`perf`] and
 //!   `docs/PERFORMANCE.md`.
 //!
 //! # Tactile estimator

@@ -220,6 +220,7 @@ impl Simulator {
             half_width: (0.5 * geom.width) as Real,
             exact_heightfields: analytic,
             patches: cfg.terrain.friction_patches.clone(),
+            step_dt: dt as Real,
         };
 
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.stack.seed);

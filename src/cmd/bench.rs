@@ -1,13 +1,15 @@
 //! `rover bench`: how fast the stack runs, against its own baseline measured in the same run.
 //!
 //! The baseline is the simulator alone in this process (no IPC, a simple speed-hold torque law);
-//! the measurement is the whole stack in lockstep on the same terrain and scenario. Their
-//! ratio is what the seven processes and shared memory cost; the stack's sensor-to-motor latency
-//! comes from its trace.
+//! the measurement is the whole stack in lockstep on the same terrain and scenario, once with
+//! each motor command acting over its own tick and once with commands one tick late (the
+//! simulator then steps while the stack computes). Their ratio to the baseline is what the seven
+//! processes and shared memory cost; the stack's sensor-to-motor latency comes from its trace.
 
 use crate::cmd::common::LaunchArgs;
-use crate::launcher::{self, Options};
+use crate::launcher::{self, Options, Summary};
 use anyhow::{Result, bail};
+use rover_config::TimeMode;
 
 /// `rover bench [FILE] [--set k=v]...` (the scenario's distance or duration bounds both runs)
 #[derive(clap::Args, Debug)]
@@ -19,6 +21,9 @@ pub struct BenchArgs {
 /// Entry point of `rover bench`.
 pub fn run(args: &BenchArgs) -> Result<()> {
     let cfg = args.launch.load()?;
+    if cfg.stack.mode != TimeMode::Lockstep {
+        bail!("rover bench measures lockstep runs: leave stack.mode = \"lockstep\"");
+    }
     println!(
         "scenario: terrain {:?}, {} m / {} s, control {} Hz, physics {} Hz, {} solver iterations",
         cfg.terrain.kind,
@@ -28,24 +33,45 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         cfg.stack.physics_hz,
         cfg.sim.solver_iterations
     );
-    let stack = launcher::execute(
-        &cfg,
-        &Options {
-            run_dir: None,
-            quiet: true,
-        },
-    )?;
-    if !stack.finished {
-        bail!("the stack run did not finish: {}", stack.end_reason);
+    let mut runs = Vec::new();
+    for delay in [0, 1] {
+        let mut c = cfg.clone();
+        c.stack.command_delay_ticks = delay;
+        let stack = launcher::execute(
+            &c,
+            &Options {
+                run_dir: None,
+                quiet: true,
+            },
+        )?;
+        if !stack.finished {
+            bail!("the stack run did not finish: {}", stack.end_reason);
+        }
+        runs.push((delay, stack));
     }
-    let alone = simulator::perf::measure_speed(&cfg, stack.duration_s)?;
+    let alone = simulator::perf::measure_speed(&cfg, runs[0].1.duration_s)?;
     println!(
         "simulator alone : {:8.2} s simulated in {:6.2} s wall  ({:5.1}x real time, {:6.1} µs per physics step, build {:.2} s)",
         alone.sim_s, alone.wall_s, alone.real_time_factor, alone.us_per_step, alone.build_s
     );
+    for (delay, stack) in &runs {
+        print_stack(*delay, stack, alone.real_time_factor);
+    }
+    Ok(())
+}
+
+/// One whole-stack run: its speed with and without start-up, against the simulator alone, and
+/// its latency.
+fn print_stack(delay: u32, stack: &Summary, alone_rtf: f64) {
+    let how = if delay == 0 {
+        "each command acts over its own tick"
+    } else {
+        "each command acts one tick late, the simulator steps while the stack computes"
+    };
+    println!("whole stack, stack.command_delay_ticks = {delay} ({how}):");
     let stack_rtf = stack.duration_s / stack.wall_time_s;
     println!(
-        "whole stack     : {:8.2} s simulated in {:6.2} s wall  ({:5.1}x real time, start-up and stop included)",
+        "  with start-up : {:8.2} s simulated in {:6.2} s wall  ({:5.1}x real time, start-up and stop included)",
         stack.duration_s, stack.wall_time_s, stack_rtf
     );
     if let Some(ticking) = stack.ticking_wall_s {
@@ -59,13 +85,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         );
     }
     println!(
-        "stack / alone   : {:5.2} of the simulator's own speed",
-        stack_rtf / alone.real_time_factor.max(1e-9)
+        "  stack / alone : {:5.2} of the simulator's own speed",
+        stack_rtf / alone_rtf.max(1e-9)
     );
     if let Some([med, p99, max]) = stack.latency_us {
         println!(
-            "latency         : sensor sample to motor command median {med:.0} µs, p99 {p99:.0} µs, max {max:.0} µs"
+            "  latency       : sensor sample to motor command median {med:.0} µs, p99 {p99:.0} µs, max {max:.0} µs"
         );
     }
-    Ok(())
 }
