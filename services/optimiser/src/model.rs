@@ -101,6 +101,10 @@ pub const CONTACT_LIMIT: f64 = std::f64::consts::FRAC_PI_2;
 pub const ATTITUDE_LIMIT: f64 = std::f64::consts::FRAC_PI_3;
 /// Slack allowed beyond a limit for rounding (rad).
 const LIMIT_SLACK: f64 = 1e-9;
+/// How far a measured bogie or fork angle may pass its mechanical stop and still count as at the
+/// stop (rad, 0.5°): the stop yields a little under load and the angle sensor quantises. A front
+/// wheel pressed up against its stop by an obstacle reads a hundredth of a degree beyond it.
+pub const STOP_SLACK: f64 = 0.5 * std::f64::consts::PI / 180.0;
 
 /// The state vector s of the paper (radians, all relative to the body).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -546,14 +550,20 @@ impl RoverModel {
         self.mass() * crate::geometry::GRAVITY
     }
 
-    /// Checks a state: finite, and every angle within its documented physical range.
+    /// Checks a state: finite, and every angle within its documented physical range (bogie and
+    /// fork angles up to [`STOP_SLACK`] beyond their stops, which [`RoverModel::sanitise`] then
+    /// clamps to the stop).
     pub fn validate(&self, s: &RoverState) -> Result<(), ModelError> {
         for (field, value) in s.fields() {
             if !value.is_finite() {
                 return Err(ModelError::NotFinite { field, value });
             }
             let (min, max) = self.limits(field);
-            if value < min - LIMIT_SLACK || value > max + LIMIT_SLACK {
+            let slack = match field {
+                StateField::Bogie(_) | StateField::Fork => STOP_SLACK,
+                _ => LIMIT_SLACK,
+            };
+            if value < min - slack || value > max + slack {
                 return Err(ModelError::OutOfRange {
                     field,
                     value,
@@ -582,8 +592,8 @@ impl RoverModel {
         }
     }
 
-    /// The state with NaN replaced by 0 and every field clamped to its range (used for the
-    /// fallback answer to a bad input).
+    /// The state with NaN replaced by 0 and every field clamped to its range (the fallback
+    /// answer to a bad input; a joint just past its stop solved at the stop).
     pub fn sanitise(&self, s: &RoverState) -> RoverState {
         let mut out = *s;
         for (field, value) in s.fields() {
@@ -624,7 +634,7 @@ impl RoverModel {
     /// Builds and checks the model: validation of the state, then the rank checks.
     pub fn build(&self, s: &RoverState) -> Result<ModelMatrices, ModelError> {
         self.validate(s)?;
-        self.build_unchecked(s)
+        self.build_unchecked(&self.sanitise(s))
     }
 
     /// Builds the model without validating the state ranges (the rank checks still run).

@@ -256,6 +256,8 @@ impl Optimiser {
             s.error = Some(e);
             return s;
         }
+        // A joint measured just past its stop is at the stop.
+        let state = &self.model.sanitise(state);
         // Reuse the stored model's storage (no allocation after the first call).
         let built = self.model.build_unchecked(state);
         let mm = match built {
@@ -493,6 +495,7 @@ fn fallback(model: &RoverModel, state: &RoverState, kind: SolverKind) -> Solutio
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::StateField;
     use shm_types::{ContactSource, State};
 
     #[test]
@@ -531,5 +534,37 @@ mod tests {
         let t = opt.solve_sample(header, &bad);
         assert_eq!(t.status, SolveStatus::BadInput);
         assert!(t.torque_nm.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn a_joint_read_just_past_its_stop_is_solved_at_the_stop() {
+        let cfg = LaunchConfig::default();
+        let stop = cfg.rover.fork_limits_deg[1].to_radians();
+        let at = |fork: f64| RoverState {
+            fork,
+            pitch: 0.1,
+            ..RoverState::default()
+        };
+        let mut opt = Optimiser::new(&cfg.rover, &cfg.model, SolverKind::Exact);
+        let want = opt.solve(&at(stop));
+        assert_eq!(want.status, SolveStatus::Optimal);
+        // A hundredth of a degree past the stop (a front wheel pressed up by an obstacle).
+        let got = opt.solve(&at(stop + 0.01f64.to_radians()));
+        assert_eq!(got.status, SolveStatus::Optimal);
+        for (g, w) in got.torques.iter().zip(&want.torques) {
+            assert!(
+                (g - w).abs() < 1e-9,
+                "{:?} vs {:?}",
+                got.torques,
+                want.torques
+            );
+        }
+        // Two degrees past it is no longer a reading of the stop.
+        let far = opt.solve(&at(stop + 2f64.to_radians()));
+        assert_eq!(far.status, SolveStatus::BadInput);
+        assert!(
+            far.error
+                .is_some_and(|e| e.field() == Some(StateField::Fork))
+        );
     }
 }
