@@ -2,7 +2,7 @@
 //! iterations (the launch defaults' constraint and stabilisation passes per iteration).
 //!
 //! `cargo run --release -p simulator --example converge -- [DISTANCE_M] [SEED]`
-use simulator::{Simulator, blank_hw_sensors, blank_truth, drive::SpeedHold};
+use simulator::{Simulator, drive::run_to_end};
 
 fn run(hz: f64, iters: u32, dist: f64, seed: u64) -> (f64, f64, f64) {
     let mut cfg = rover_config::LaunchConfig::default();
@@ -13,15 +13,13 @@ fn run(hz: f64, iters: u32, dist: f64, seed: u64) -> (f64, f64, f64) {
     cfg.stack.distance_m = dist;
     cfg.stack.duration_s = 120.0;
     let mut sim = Simulator::new(&cfg).unwrap();
-    let mut hold = SpeedHold::new(0.1, cfg.rover.torque_max_nm);
-    let (mut hw, mut t) = (blank_hw_sensors(), blank_truth());
     let t0 = std::time::Instant::now();
-    while !sim.finished() {
-        sim.sense(&mut hw, &mut t);
-        let m = hold.torques(&t, cfg.stack.control_dt());
-        sim.step_torques(&m);
-    }
-    sim.sense(&mut hw, &mut t);
+    let t = run_to_end(
+        &mut sim,
+        0.1,
+        cfg.rover.torque_max_nm,
+        cfg.stack.control_dt(),
+    );
     (
         t.wheel_slip_total_m.iter().sum(),
         t.time_s,

@@ -5,7 +5,7 @@
 //! `cargo run --release -p simulator --example settings -- HZ/SUBSTEPS/PGS/STAB ...`
 //! (e.g. `300/4/8/8 100/6/8/8`; no argument measures the launch defaults).
 use rover_config::{LaunchConfig, TerrainKind};
-use simulator::{Simulator, blank_hw_sensors, blank_truth, drive::SpeedHold};
+use simulator::{Simulator, blank_hw_sensors, blank_truth, drive::run_to_end};
 
 fn config(setting: &str) -> LaunchConfig {
     let mut cfg = LaunchConfig::default();
@@ -59,14 +59,12 @@ fn slip(cfg: &LaunchConfig, rate_scale: f64) -> f64 {
     cfg.stack.distance_m = 2.0;
     cfg.stack.duration_s = 120.0;
     let mut sim = Simulator::new(&cfg).expect("type-1 simulator");
-    let mut hold = SpeedHold::new(0.1, cfg.rover.torque_max_nm);
-    let (mut hw, mut t) = (blank_hw_sensors(), blank_truth());
-    while !sim.finished() {
-        sim.sense(&mut hw, &mut t);
-        let m = hold.torques(&t, cfg.stack.control_dt());
-        sim.step_torques(&m);
-    }
-    sim.sense(&mut hw, &mut t);
+    let t = run_to_end(
+        &mut sim,
+        0.1,
+        cfg.rover.torque_max_nm,
+        cfg.stack.control_dt(),
+    );
     t.wheel_slip_total_m.iter().sum()
 }
 

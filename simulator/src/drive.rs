@@ -3,6 +3,7 @@
 //! lives in the `controller` crate and sees only sensor data); it just moves the rover the way a
 //! test needs without pulling the whole stack in.
 
+use crate::{Simulator, blank_hw_sensors, blank_truth};
 use shm_types::{SimTruth, WHEELS};
 
 /// Equal-torque PI speed hold on the true speed.
@@ -42,4 +43,18 @@ impl SpeedHold {
         }
         [(p + self.ki * self.integral).clamp(-self.limit, self.limit); WHEELS]
     }
+}
+
+/// Drives `sim` with a [`SpeedHold`] at `target_mps` until its scenario ends (`stack.distance_m`
+/// or `stack.duration_s`) and returns the final ground truth.
+pub fn run_to_end(sim: &mut Simulator, target_mps: f64, limit: f64, dt: f64) -> SimTruth {
+    let mut hold = SpeedHold::new(target_mps, limit);
+    let (mut hw, mut t) = (blank_hw_sensors(), blank_truth());
+    while !sim.finished() {
+        sim.sense(&mut hw, &mut t);
+        let m = hold.torques(&t, dt);
+        sim.step_torques(&m);
+    }
+    sim.sense(&mut hw, &mut t);
+    t
 }

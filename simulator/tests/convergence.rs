@@ -4,7 +4,7 @@
 //! steps than statics do; see `docs/PERFORMANCE.md`.)
 
 use rover_config::{LaunchConfig, TerrainKind};
-use simulator::{Simulator, blank_hw_sensors, blank_truth, drive::SpeedHold};
+use simulator::{Simulator, drive::run_to_end};
 
 fn total_slip(physics_hz: f64) -> (f64, f64) {
     let mut cfg = LaunchConfig::default();
@@ -13,14 +13,12 @@ fn total_slip(physics_hz: f64) -> (f64, f64) {
     cfg.stack.distance_m = 2.0;
     cfg.stack.duration_s = 60.0;
     let mut sim = Simulator::new(&cfg).unwrap();
-    let mut hold = SpeedHold::new(cfg.controller.speed_mps, cfg.rover.torque_max_nm);
-    let (mut hw, mut t) = (blank_hw_sensors(), blank_truth());
-    while !sim.finished() {
-        sim.sense(&mut hw, &mut t);
-        let m = hold.torques(&t, cfg.stack.control_dt());
-        sim.step_torques(&m);
-    }
-    sim.sense(&mut hw, &mut t);
+    let t = run_to_end(
+        &mut sim,
+        cfg.controller.speed_mps,
+        cfg.rover.torque_max_nm,
+        cfg.stack.control_dt(),
+    );
     (t.wheel_slip_total_m.iter().sum(), t.distance_m)
 }
 
