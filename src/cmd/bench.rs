@@ -51,8 +51,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     let alone = simulator::perf::measure_speed(&cfg, runs[0].1.duration_s)?;
     println!(
-        "simulator alone : {:8.2} s simulated in {:6.2} s wall  ({:5.1}x real time, {:6.1} µs per physics step, build {:.2} s)",
-        alone.sim_s, alone.wall_s, alone.real_time_factor, alone.us_per_step, alone.build_s
+        "simulator alone : {:8.2} s simulated in {:6.2} s wall  ({:5.1}x real time, {:6.1} µs per physics step = {:.0} steps/s, build {:.2} s)",
+        alone.sim_s,
+        alone.wall_s,
+        alone.real_time_factor,
+        alone.us_per_step,
+        alone.steps_per_s,
+        alone.build_s
     );
     for (delay, stack) in &runs {
         print_stack(*delay, stack, alone.real_time_factor);
