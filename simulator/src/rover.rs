@@ -212,8 +212,9 @@ pub(crate) fn build(
     }
 
     // Wheels: cylinders (axis along local y, turned by the steering angle), free revolute joints
-    // (a velocity motor is added only while the actuator watchdog brakes: joints without a motor
-    // are solved four at a time by rapier's SIMD path).
+    // (a velocity motor is added only while the actuator watchdog brakes: a motor adds a row to
+    // every solver pass; rapier 0.36 solves a rover's joints one at a time either way, as it
+    // batches joints into SIMD lanes only in colours of 64 or more).
     let mut wheels = [body; WHEELS];
     let mut wheel_colliders = [body_collider; WHEELS];
     let mut wheel_joints = [ImpulseJointHandle::invalid(); WHEELS];
