@@ -73,6 +73,23 @@ fn missing_terrain_file_is_named() {
 }
 
 #[test]
+fn a_core_this_machine_lacks_is_named_before_anything_starts() {
+    let missing = rover_runtime::allowed_cpus().last().copied().unwrap_or(0) + 1;
+    let (ok, err) = launch_with(
+        &format!(
+            "[stack]\nprefix = \"badcpu{}\"\n[[process]]\nname = \"simulator\"\ncpus = [{missing}]\n",
+            std::process::id()
+        ),
+        "cpus",
+    );
+    assert!(!ok);
+    assert!(
+        err.contains("process[0].cpus") && err.contains(&format!("core {missing}")),
+        "{err}"
+    );
+}
+
+#[test]
 fn bad_override_is_named() {
     let out = rover()
         .args(["launch", "--set", "stack.control_hz=fast"])

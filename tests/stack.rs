@@ -219,6 +219,59 @@ fn delayed_commands_act_one_period_late_and_stay_deterministic() {
     }
 }
 
+/// The cores a process may run on, from `/proc/PID/status`.
+fn cpus_of(pid: u64) -> Option<String> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
+        .map(|v| v.trim().to_string())
+}
+
+#[test]
+fn processes_run_on_the_cores_their_launch_entry_names() {
+    let cores = rover_runtime::allowed_cpus();
+    let (physics, chain) = (cores[0], *cores.last().unwrap());
+    let mut sets = vec![
+        format!("process.simulator.cpus=[{physics}]"),
+        "stack.distance_m=0".into(),
+        "stack.duration_s=30".into(),
+    ];
+    for p in [
+        "sensor",
+        "estimator",
+        "optimiser",
+        "controller",
+        "motor-driver",
+        "recorder",
+    ] {
+        sets.push(format!("process.{p}.cpus=[{chain}]"));
+    }
+    let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+    let mut run = Run::new("cpus");
+    run.spawn(&sets);
+    let start = Instant::now();
+    let mut seen = std::collections::BTreeMap::new();
+    while seen.len() < 7 && start.elapsed() < Duration::from_secs(20) {
+        if let Some(pids) = run.pids().and_then(|p| p.as_object().cloned()) {
+            for (name, pid) in pids {
+                if let Some(c) = pid.as_u64().and_then(cpus_of) {
+                    seen.insert(name, c);
+                }
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let (ok, _, err) = run.wait(LIMIT);
+    assert!(ok, "{err}");
+    assert_eq!(seen.len(), 7, "{seen:?}");
+    for (name, c) in &seen {
+        let want = if name == "simulator" { physics } else { chain };
+        assert_eq!(c, &want.to_string(), "{name} runs on {c}");
+    }
+    assert_clean(&run);
+}
+
 #[test]
 fn rover_holds_still_on_a_ten_degree_slope() {
     let mut run = Run::new("hold");

@@ -141,6 +141,10 @@ pub struct ProcessEntry {
     /// Restarts allowed before the launcher gives up on this process.
     #[serde(default = "default_max_restarts")]
     pub max_restarts: u32,
+    /// CPU cores the process may run on (empty: any), e.g. the simulator on one core and the
+    /// chain on the other, so each keeps its caches and the chain's hops stay on one core.
+    #[serde(default)]
+    pub cpus: Vec<u32>,
 }
 
 fn yes() -> bool {
@@ -163,6 +167,7 @@ impl LaunchConfig {
                         enabled: true,
                         restart: RestartPolicy::OnFailure,
                         max_restarts: default_max_restarts(),
+                        cpus: Vec::new(),
                     }
                 } else {
                     self.processes
@@ -174,6 +179,7 @@ impl LaunchConfig {
                             enabled: false,
                             restart: RestartPolicy::Never,
                             max_restarts: 0,
+                            cpus: Vec::new(),
                         })
                 }
             })

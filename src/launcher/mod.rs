@@ -76,6 +76,7 @@ pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
     std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))
 }
 
+/// Checks what the launch description names on this machine: files, directories, CPU cores.
 fn check_paths(cfg: &LaunchConfig) -> Result<()> {
     if matches!(
         cfg.terrain.kind,
@@ -86,6 +87,15 @@ fn check_paths(cfg: &LaunchConfig) -> Result<()> {
             "terrain.file: `{}` does not exist or is not a file",
             cfg.terrain.file
         );
+    }
+    let allowed = rover_runtime::allowed_cpus();
+    for (i, p) in cfg.processes.iter().enumerate() {
+        if let Some(c) = p.cpus.iter().find(|c| !allowed.contains(c)) {
+            bail!(
+                "process[{i}].cpus ({}): core {c} is not available here (cores {allowed:?})",
+                p.name
+            );
+        }
     }
     if cfg.enabled("recorder") {
         let p = Path::new(&cfg.recorder.path);

@@ -94,6 +94,11 @@ pub fn run(c: &RunCmd) -> Result<()> {
     rover_runtime::install_termination_handler();
     let cfg = c.launch.load()?;
     let name = c.name.as_str();
+    // First, so that every thread the process starts stays on its cores.
+    if let Some(p) = cfg.process_table().into_iter().find(|p| p.name == name) {
+        rover_runtime::pin_to_cpus(&p.cpus)
+            .map_err(|e| anyhow::anyhow!("process {name}: cpus = {:?}: {e}", p.cpus))?;
+    }
     let rt = Runtime::new(&cfg.stack.prefix, name)
         .with_context(|| format!("{name}: connecting to run `{}`", cfg.stack.prefix))?;
     let ctx = Ctx { cfg, rt };

@@ -30,6 +30,6 @@ mod signals;
 pub use clock::{Metronome, monotonic_ns};
 pub use error::RuntimeError;
 pub use ipc::{Input, Output, Payload, Runtime, Wake};
-pub use process::{die_with_parent, incarnation};
+pub use process::{allowed_cpus, die_with_parent, incarnation, pin_to_cpus};
 pub use resources::{alive_nodes, cleanup_dead_nodes, cleanup_run, iceoryx_config, run_files};
 pub use signals::{install_termination_handler, request_termination, terminating};

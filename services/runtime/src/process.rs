@@ -1,4 +1,4 @@
-//! Process identity and the parent-death guard.
+//! Process identity, the parent-death guard and CPU pinning.
 
 /// Asks the kernel to send SIGTERM to this process when its parent dies, so no child of a killed
 /// launcher lives on; exits at once if the parent is already gone.
@@ -28,4 +28,74 @@ pub fn incarnation() -> u64 {
         .and_then(|v| v.parse().ok())
         .unwrap_or(0);
     ((std::process::id() as u64) << 32) | (restarts & 0xffff_ffff)
+}
+
+/// The CPU cores the calling thread may run on now (Linux `sched_getaffinity`), ascending.
+pub fn allowed_cpus() -> Vec<u32> {
+    // SAFETY: the set is a plain bitmask owned here; the kernel writes at most its size.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Vec::new();
+        }
+        (0..libc::CPU_SETSIZE as u32)
+            .filter(|&c| libc::CPU_ISSET(c as usize, &set))
+            .collect()
+    }
+}
+
+/// Restricts the calling thread, and the threads it starts afterwards, to the given CPU cores
+/// (Linux `sched_setaffinity`; called first thing in a process, the whole process): a control
+/// process then keeps its core's caches and is not preempted by the ones kept off that core.
+/// The error names the cores and the cause (e.g. a core this machine does not have).
+pub fn pin_to_cpus(cpus: &[u32]) -> Result<(), String> {
+    if cpus.is_empty() {
+        return Ok(());
+    }
+    // SAFETY: as in `allowed_cpus`; every index is checked against the set's size first.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        for &c in cpus {
+            if c as usize >= libc::CPU_SETSIZE as usize {
+                return Err(format!(
+                    "core {c} is beyond the {} this kernel counts",
+                    libc::CPU_SETSIZE
+                ));
+            }
+            libc::CPU_SET(c as usize, &mut set);
+        }
+        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
+            return Err(format!(
+                "cannot run on cores {cpus:?}: {} (this process may use {:?})",
+                std::io::Error::last_os_error(),
+                allowed_cpus()
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pinning_to_an_allowed_core_restricts_the_process_and_a_missing_core_is_refused() {
+        let before = allowed_cpus();
+        assert!(!before.is_empty());
+        // A thread of its own, so the other tests of this binary keep every core.
+        std::thread::spawn(move || {
+            pin_to_cpus(&[before[0]]).unwrap();
+            assert_eq!(allowed_cpus(), vec![before[0]]);
+            let err = pin_to_cpus(&[1000]).unwrap_err();
+            assert!(err.contains("1000"), "{err}");
+            assert_eq!(
+                allowed_cpus(),
+                vec![before[0]],
+                "a refused pin changes nothing"
+            );
+        })
+        .join()
+        .unwrap();
+    }
 }
