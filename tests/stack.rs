@@ -233,19 +233,12 @@ fn processes_run_on_the_cores_their_launch_entry_names() {
     let cores = rover_runtime::allowed_cpus();
     let (physics, chain) = (cores[0], *cores.last().unwrap());
     let mut sets = vec![
-        format!("process.simulator.cpus=[{physics}]"),
-        "stack.distance_m=0".into(),
+        "stack.distance_m=0".to_string(),
         "stack.duration_s=30".into(),
     ];
-    for p in [
-        "sensor",
-        "estimator",
-        "optimiser",
-        "controller",
-        "motor-driver",
-        "recorder",
-    ] {
-        sets.push(format!("process.{p}.cpus=[{chain}]"));
+    for p in rover_config::PROCESS_NAMES {
+        let core = if p == "simulator" { physics } else { chain };
+        sets.push(format!("process.{p}.cpus=[{core}]"));
     }
     let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
     let mut run = Run::new("cpus");

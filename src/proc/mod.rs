@@ -97,7 +97,7 @@ pub fn run(c: &RunCmd) -> Result<()> {
     // First, so that every thread the process starts stays on its cores.
     if let Some(p) = cfg.process_table().into_iter().find(|p| p.name == name) {
         rover_runtime::pin_to_cpus(&p.cpus)
-            .map_err(|e| anyhow::anyhow!("process {name}: cpus = {:?}: {e}", p.cpus))?;
+            .with_context(|| format!("process {name}: cpus = {:?}", p.cpus))?;
     }
     let rt = Runtime::new(&cfg.stack.prefix, name)
         .with_context(|| format!("{name}: connecting to run `{}`", cfg.stack.prefix))?;

@@ -47,6 +47,14 @@ pub enum RuntimeError {
         /// What is wrong.
         message: String,
     },
+    /// The process could not be restricted to the CPU cores it was given.
+    #[error("cannot run on cores {cpus:?}: {message}")]
+    Affinity {
+        /// The cores asked for.
+        cpus: Vec<u32>,
+        /// Cause.
+        message: String,
+    },
     /// Waiting for the other processes to connect took too long.
     #[error("timed out waiting for {what}")]
     Timeout {

@@ -1,5 +1,7 @@
 //! Process identity, the parent-death guard and CPU pinning.
 
+use crate::RuntimeError;
+
 /// Asks the kernel to send SIGTERM to this process when its parent dies, so no child of a killed
 /// launcher lives on; exits at once if the parent is already gone.
 pub fn die_with_parent(expected_parent: Option<u32>) {
@@ -48,28 +50,32 @@ pub fn allowed_cpus() -> Vec<u32> {
 /// (Linux `sched_setaffinity`; called first thing in a process, the whole process): a control
 /// process then keeps its core's caches and is not preempted by the ones kept off that core.
 /// The error names the cores and the cause (e.g. a core this machine does not have).
-pub fn pin_to_cpus(cpus: &[u32]) -> Result<(), String> {
+pub fn pin_to_cpus(cpus: &[u32]) -> Result<(), RuntimeError> {
     if cpus.is_empty() {
         return Ok(());
     }
+    let fail = |message: String| RuntimeError::Affinity {
+        cpus: cpus.to_vec(),
+        message,
+    };
     // SAFETY: as in `allowed_cpus`; every index is checked against the set's size first.
     unsafe {
         let mut set: libc::cpu_set_t = std::mem::zeroed();
         for &c in cpus {
             if c as usize >= libc::CPU_SETSIZE as usize {
-                return Err(format!(
+                return Err(fail(format!(
                     "core {c} is beyond the {} this kernel counts",
                     libc::CPU_SETSIZE
-                ));
+                )));
             }
             libc::CPU_SET(c as usize, &mut set);
         }
         if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
-            return Err(format!(
-                "cannot run on cores {cpus:?}: {} (this process may use {:?})",
+            return Err(fail(format!(
+                "{} (this process may use {:?})",
                 std::io::Error::last_os_error(),
                 allowed_cpus()
-            ));
+            )));
         }
     }
     Ok(())
@@ -87,7 +93,7 @@ mod tests {
         std::thread::spawn(move || {
             pin_to_cpus(&[before[0]]).unwrap();
             assert_eq!(allowed_cpus(), vec![before[0]]);
-            let err = pin_to_cpus(&[1000]).unwrap_err();
+            let err = pin_to_cpus(&[1000]).unwrap_err().to_string();
             assert!(err.contains("1000"), "{err}");
             assert_eq!(
                 allowed_cpus(),
