@@ -248,30 +248,24 @@ impl Optimiser {
     }
 
     fn solve_inner(&mut self, state: &RoverState) -> Solution {
-        if let Err(e) = self.model.validate(state) {
-            self.warm = None;
-            self.last_model = None;
-            let mut s = fallback(&self.model, &self.model.sanitise(state), self.kind);
-            s.status = SolveStatus::BadInput;
-            s.error = Some(e);
-            return s;
-        }
-        // A joint measured just past its stop is at the stop.
-        let state = &self.model.sanitise(state);
-        // Reuse the stored model's storage (no allocation after the first call).
-        let built = self.model.build_unchecked(state);
-        let mm = match built {
+        // Validated, a joint just past its stop clamped to it, then the rank checks.
+        let mm = match self.model.build(state) {
             Ok(mm) => mm,
             Err(e) => {
                 self.warm = None;
                 self.last_model = None;
-                let mut s = fallback(&self.model, state, self.kind);
-                s.status = SolveStatus::Degenerate;
+                let mut s = fallback(&self.model, &self.model.sanitise(state), self.kind);
+                s.status = if e.is_degenerate() {
+                    SolveStatus::Degenerate
+                } else {
+                    SolveStatus::BadInput
+                };
                 s.error = Some(e);
                 return s;
             }
         };
         let sol = self.solve_model(&mm);
+        // Reuse the stored model's storage (no allocation after the first call).
         match &mut self.last_model {
             Some(slot) => slot.clone_from(&mm),
             None => self.last_model = Some(mm),
