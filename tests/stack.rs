@@ -113,13 +113,8 @@ fn flat_run_drives_one_metre_and_records_every_tick() {
     assert_clean(&run);
 }
 
-#[test]
-fn lockstep_runs_are_deterministic() {
-    let sets = ["stack.distance_m=0.3", "stack.seed=11"];
-    let mut a = Run::new("det_a");
-    let mut b = Run::new("det_b");
-    assert!(a.run(&sets, LIMIT).0);
-    assert!(b.run(&sets, LIMIT).0);
+/// Two runs recorded the same samples on every topic, bit for bit but for wall-clock stamps.
+fn assert_same_traces(a: &Run, b: &Run) {
     let ta = recorder::read_trace(&a.mcap()).unwrap();
     let tb = recorder::read_trace(&b.mcap()).unwrap();
     for topic in ALL_TOPICS {
@@ -131,6 +126,16 @@ fn lockstep_runs_are_deterministic() {
             assert_eq!(x, y, "{} differs at message {i}", topic.name);
         }
     }
+}
+
+#[test]
+fn lockstep_runs_are_deterministic() {
+    let sets = ["stack.distance_m=0.3", "stack.seed=11"];
+    let mut a = Run::new("det_a");
+    let mut b = Run::new("det_b");
+    assert!(a.run(&sets, LIMIT).0);
+    assert!(b.run(&sets, LIMIT).0);
+    assert_same_traces(&a, &b);
     assert_clean(&a);
     assert_clean(&b);
 }
@@ -202,18 +207,7 @@ fn delayed_commands_act_one_period_late_and_stay_deterministic() {
         "the rover was driven"
     );
 
-    let ta = recorder::read_trace(&a.mcap()).unwrap();
-    let tb = recorder::read_trace(&b.mcap()).unwrap();
-    for topic in ALL_TOPICS {
-        let pa = recorder::payloads_without_stamps(&ta, topic.name);
-        assert!(!pa.is_empty(), "{} empty", topic.name);
-        assert_eq!(
-            pa,
-            recorder::payloads_without_stamps(&tb, topic.name),
-            "{}",
-            topic.name
-        );
-    }
+    assert_same_traces(&a, &b);
     for run in [&now, &a, &b] {
         assert_clean(run);
     }
