@@ -246,9 +246,7 @@ impl WheelContactHook {
             triangle: tri,
         })
     }
-}
 
-impl WheelContactHook {
     /// Sets the manifold's friction to that of the patch under its contacts (their mean ground
     /// point), if any patch holds it.
     fn apply_patch_friction(&self, ctx: &mut ContactModificationContext, wheel_is_1: bool) {
@@ -273,9 +271,7 @@ impl WheelContactHook {
             *m.friction = patch.friction as Real;
         }
     }
-}
 
-impl WheelContactHook {
     /// Leaves out of the solver the speculative contacts (a gap within the prediction distance)
     /// that cannot close within this step: gap > twice the wheel's approach speed at the point
     /// times the step, plus gravity's fall over it, plus [`SPECULATIVE_MARGIN_M`]. Each distinct

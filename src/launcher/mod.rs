@@ -77,7 +77,7 @@ pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
 }
 
 /// Checks what the launch description names on this machine: files, directories, CPU cores.
-fn check_paths(cfg: &LaunchConfig) -> Result<()> {
+fn check_machine(cfg: &LaunchConfig) -> Result<()> {
     if matches!(
         cfg.terrain.kind,
         TerrainKind::Profile | TerrainKind::Heightmap
@@ -118,7 +118,7 @@ struct Watch {
 /// Runs one scenario to its end and returns its summary.
 pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
     let prefix = cfg.stack.prefix.as_str();
-    check_paths(cfg)?;
+    check_machine(cfg)?;
     if alive_nodes(prefix) > 0 {
         bail!("another run with stack.prefix = \"{prefix}\" is active; choose another prefix");
     }
