@@ -1,5 +1,6 @@
 //! Ports: every topic is a publish-subscribe service plus an event service of the same name, both
 //! opened here with the same settings, so every process (and a restarted one) agrees on them.
+//! Both are of the stack's service variant ([`crate::service::Service`]: futex wake-ups).
 
 use crate::{RuntimeError, resources::iceoryx_config, signals::terminating};
 use iceoryx2::port::listener::Listener;
@@ -20,12 +21,15 @@ const MAX_SUBSCRIBERS: usize = 12;
 const MAX_NODES: usize = 24;
 /// Largest subscriber buffer (the recorder's): ticks the recorder may lag before losing samples.
 pub(crate) const MAX_BUFFER: usize = 1024;
+/// Largest event id: the stack only sends the default one (0), and every listener's wake-up
+/// scans one counter per id.
+const MAX_EVENT_ID: usize = 1;
 /// Buffer of control-path subscribers: they want the latest value, not a backlog.
 const CONTROL_BUFFER: usize = 4;
 
 /// A process's connection to the run: its node, service prefix and identity.
 pub struct Runtime {
-    node: Node<ipc::Service>,
+    node: Node<crate::service::Service>,
     prefix: String,
     name: String,
     incarnation: u64,
@@ -69,7 +73,7 @@ impl Runtime {
             .name(&node_name)
             .config(&config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
+            .create::<crate::service::Service>()
             .map_err(|e| err(format!("{e:?}")))?;
         Ok(Self {
             node,
@@ -97,7 +101,7 @@ impl Runtime {
     fn pubsub<T: Payload>(
         &self,
         topic: &Topic,
-    ) -> Result<(String, PubSubFactory<ipc::Service, T, ()>), RuntimeError> {
+    ) -> Result<(String, PubSubFactory<crate::service::Service, T, ()>), RuntimeError> {
         let full = shm_types::service_name(&self.prefix, topic);
         let name = ServiceName::new(&full).map_err(|e| RuntimeError::Service {
             service: full.clone(),
@@ -124,8 +128,10 @@ impl Runtime {
     fn event(
         &self,
         full: &str,
-    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, RuntimeError>
-    {
+    ) -> Result<
+        iceoryx2::service::port_factory::event::PortFactory<crate::service::Service>,
+        RuntimeError,
+    > {
         let name = ServiceName::new(full).map_err(|e| RuntimeError::Service {
             service: full.to_string(),
             message: format!("{e:?}"),
@@ -136,6 +142,7 @@ impl Runtime {
             .max_notifiers(MAX_PUBLISHERS + 1)
             .max_listeners(MAX_SUBSCRIBERS)
             .max_nodes(MAX_NODES)
+            .event_id_max_value(MAX_EVENT_ID)
             .open_or_create()
             .map_err(|e| RuntimeError::Service {
                 service: format!("{full} (event)"),
@@ -265,8 +272,8 @@ impl Runtime {
 /// A subscribed topic with its wake-up listener.
 pub struct Input<T: Payload> {
     service: String,
-    subscriber: Subscriber<ipc::Service, T, ()>,
-    listener: Listener<ipc::Service>,
+    subscriber: Subscriber<crate::service::Service, T, ()>,
+    listener: Listener<crate::service::Service>,
     latest: Option<T>,
 }
 
@@ -377,9 +384,9 @@ impl<T: Payload> Input<T> {
 /// A published topic with its notifier.
 pub struct Output<T: Payload> {
     service: String,
-    factory: PubSubFactory<ipc::Service, T, ()>,
-    publisher: Publisher<ipc::Service, T, ()>,
-    notifier: Notifier<ipc::Service>,
+    factory: PubSubFactory<crate::service::Service, T, ()>,
+    publisher: Publisher<crate::service::Service, T, ()>,
+    notifier: Notifier<crate::service::Service>,
 }
 
 impl<T: Payload> Debug for Output<T> {

@@ -22,9 +22,11 @@
 
 mod clock;
 mod error;
+mod futex;
 mod ipc;
 mod process;
 mod resources;
+mod service;
 mod signals;
 
 pub use clock::{Metronome, monotonic_ns};

@@ -73,7 +73,7 @@ pub fn cleanup_run(prefix: &str) -> usize {
 pub fn alive_nodes(prefix: &str) -> usize {
     let config = iceoryx_config(prefix);
     let mut n = 0;
-    let _ = Node::<ipc::Service>::list(&config, |state| {
+    let _ = Node::<crate::service::Service>::list(&config, |state| {
         if let NodeState::Alive(_) = state {
             n += 1;
         }
@@ -86,7 +86,7 @@ pub fn alive_nodes(prefix: &str) -> usize {
 pub fn cleanup_dead_nodes(prefix: &str) {
     let config = iceoryx_config(prefix);
     let mut dead = Vec::new();
-    let _ = Node::<ipc::Service>::list(&config, |state| {
+    let _ = Node::<crate::service::Service>::list(&config, |state| {
         if let NodeState::Dead(view) = state {
             dead.push(view);
         }
