@@ -13,6 +13,8 @@ use crate::error::SimError;
 use crate::math::{d3, dq, quat_from_rpy, rpy_from_quat, twist_angle, wrap_pi};
 use crate::rover::{self, G_BODY, G_TERRAIN, G_WHEEL, Geometry, Handles, LINKS, Link};
 use crate::terrain::Terrain;
+use crate::wheel_ground::Prefetched;
+use std::sync::Arc;
 
 /// Rolling resistance is `−c·N·R·tanh(ω/ε)` with this ε (rad/s): fully developed above a few
 /// hundredths of a rad/s (the nominal 0.1 m/s is 1.3 rad/s), smooth through zero.
@@ -125,6 +127,7 @@ pub struct Simulator {
     slip_total: [f64; WHEELS],
     tick_pos: DVec3,
     braking: bool,
+    prefetched: Arc<Prefetched>,
 }
 
 impl std::fmt::Debug for Simulator {
@@ -178,9 +181,11 @@ impl Simulator {
 
         let mut world = PhysicsWorld::new();
         let analytic = cfg.sim.wheel_contacts == rover_config::WheelContacts::Analytic;
+        let prefetched = Arc::new(Prefetched::default());
         if analytic {
-            world.narrow_phase =
-                NarrowPhase::with_query_dispatcher(crate::wheel_ground::dispatcher());
+            world.narrow_phase = NarrowPhase::with_query_dispatcher(
+                crate::wheel_ground::dispatcher(prefetched.clone()),
+            );
         }
         world.gravity = Vector::new(0.0, 0.0, -GRAVITY as Real);
         let ip = &mut world.integration_parameters;
@@ -264,6 +269,7 @@ impl Simulator {
             slip_total: [0.0; WHEELS],
             tick_pos: origin,
             braking: false,
+            prefetched,
         };
         for i in 0..WHEELS {
             sim.wheels[i].centre = sim.wheel_centre(i);
@@ -372,6 +378,24 @@ impl Simulator {
     /// period before the first motor command when commands act one period late.
     pub fn step_settled(&mut self) {
         self.advance(Drive::Watchdog(SafeState::Brake));
+    }
+
+    /// Finds the next physics step's wheel–ground contacts now, from the current poses, for the
+    /// step to reuse: the simulator process calls it while it waits for the motor command, which
+    /// takes this work off the lockstep's critical path. Changes no result.
+    pub fn prefetch_contacts(&mut self) {
+        self.prefetched.fill(
+            &self.world.colliders,
+            &self.world.narrow_phase,
+            &self.h.wheel_colliders,
+            self.world.integration_parameters.prediction_distance(),
+        );
+    }
+
+    /// (wheel–ground contact sets the steps took from [`Simulator::prefetch_contacts`], found
+    /// during a step) since the start.
+    pub fn prefetch_counts(&self) -> (u64, u64) {
+        self.prefetched.counts()
     }
 
     /// One control period with the given motor torques (N·m, saturated, non-finite as 0).

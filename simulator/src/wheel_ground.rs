@@ -18,6 +18,9 @@
 //! contacts only), so no contact is found twice. Contacts with the wheel's flat sides come only
 //! from vertices. Grids with removed or zigzag cells are left to parry.
 //!
+//! The contacts of the next step can be found ahead of it ([`Prefetched`]): the simulator process
+//! does so while it waits for the motor command, and the step only copies them.
+//!
 //! Each contact set is its own manifold keyed by its feature (triangle `2·vertex + k`, edges
 //! [`EDGE_TAG`], vertices [`VERTEX_TAG`]; vertex = row + column · rows), so rapier warm-starts
 //! contacts that persist from step to step.
@@ -32,6 +35,8 @@ use rapier3d::parry::query::{
 use rapier3d::parry::query::{ShapeDistance, ShapeIntersection};
 use rapier3d::parry::shape::{Cylinder, HeightField, PackedFeatureId, Shape};
 use rapier3d::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 
 /// Subshape ids of grid vertices: `VERTEX_TAG | vertex`.
 pub const VERTEX_TAG: u32 = 1 << 31;
@@ -41,15 +46,133 @@ pub const EDGE_TAG: u32 = 1 << 30;
 /// A neighbour counts as higher than a vertex along a direction only beyond this (m).
 const SUMMIT_TOLERANCE_M: Real = 1e-6;
 
-/// Handles cylinder–heightfield contact manifolds; every other query is left to the next
-/// dispatcher of the chain.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct WheelGroundDispatcher;
+/// Handles cylinder–heightfield contact manifolds, taking them from `prefetched` when they were
+/// found ahead of the step; every other query is left to the next dispatcher of the chain.
+#[derive(Debug, Clone, Default)]
+pub struct WheelGroundDispatcher {
+    prefetched: Arc<Prefetched>,
+}
 
 /// The dispatcher the simulator's narrow phase uses: wheel–heightfield contacts here, the rest
 /// parry's.
-pub fn dispatcher() -> QueryDispatcherChain<WheelGroundDispatcher, DefaultQueryDispatcher> {
-    WheelGroundDispatcher.chain(DefaultQueryDispatcher)
+pub fn dispatcher(
+    prefetched: Arc<Prefetched>,
+) -> QueryDispatcherChain<WheelGroundDispatcher, DefaultQueryDispatcher> {
+    WheelGroundDispatcher { prefetched }.chain(DefaultQueryDispatcher)
+}
+
+/// Everything a pair's contacts depend on: the relative pose and prediction distance rapier
+/// passes (bits), which side is the wheel, and the two shapes (addresses).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Key {
+    pose: [u32; 7],
+    prediction: u32,
+    flipped: bool,
+    shapes: (usize, usize),
+}
+
+impl Key {
+    fn new(
+        pos12: &Pose,
+        prediction: Real,
+        flipped: bool,
+        hf: &HeightField,
+        cyl: &Cylinder,
+    ) -> Self {
+        let (t, r) = (pos12.translation, pos12.rotation);
+        Self {
+            pose: [t.x, t.y, t.z, r.x, r.y, r.z, r.w].map(Real::to_bits),
+            prediction: prediction.to_bits(),
+            flipped,
+            shapes: (
+                hf as *const HeightField as usize,
+                cyl as *const Cylinder as usize,
+            ),
+        }
+    }
+}
+
+/// Wheel–ground contacts found before the step that needs them (while the simulator waits for
+/// its motor command), so the step only copies them into its manifolds. Found either way from
+/// the same inputs by the same code: prefetching changes the speed, never the contacts.
+#[derive(Debug, Default)]
+pub struct Prefetched {
+    entries: Mutex<Vec<(Key, Option<Vec<Feature>>)>>,
+    hits: AtomicU64,
+    misses: AtomicU64,
+}
+
+impl Prefetched {
+    /// Finds, at the current poses, the contacts of every wheel–heightfield pair the narrow phase
+    /// tracks for `wheels`, as its next update will ask for them. Replaces earlier ones.
+    pub fn fill(
+        &self,
+        colliders: &ColliderSet,
+        narrow_phase: &NarrowPhase,
+        wheels: &[ColliderHandle],
+        prediction: Real,
+    ) {
+        let mut entries = self.lock();
+        entries.clear();
+        for &w in wheels {
+            for pair in narrow_phase.contact_pairs_with(w) {
+                let (Some(co1), Some(co2)) =
+                    (colliders.get(pair.collider1), colliders.get(pair.collider2))
+                else {
+                    continue;
+                };
+                let pos12 = co1.position().inv_mul(co2.position());
+                if let Some((key, hf, cyl, pose)) =
+                    wheel_pair(&pos12, co1.shape(), co2.shape(), prediction)
+                {
+                    entries.push((key, grid_features(hf, cyl, &pose, prediction)));
+                }
+            }
+        }
+    }
+
+    /// (contact sets taken from the prefetch, found during the step) since the start.
+    pub fn counts(&self) -> (u64, u64) {
+        (
+            self.hits.load(Ordering::Relaxed),
+            self.misses.load(Ordering::Relaxed),
+        )
+    }
+
+    fn take(&self, key: &Key) -> Option<Option<Vec<Feature>>> {
+        let mut entries = self.lock();
+        let found = entries.iter().position(|(k, _)| k == key);
+        let counter = if found.is_some() {
+            &self.hits
+        } else {
+            &self.misses
+        };
+        counter.fetch_add(1, Ordering::Relaxed);
+        found.map(|i| entries.swap_remove(i).1)
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Vec<(Key, Option<Vec<Feature>>)>> {
+        // A panic while holding the lock leaves a valid Vec: keep using it.
+        self.entries.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// The grid, the wheel and the wheel's pose in the grid's frame, if `g1`–`g2` is a wheel on a
+/// heightfield (either order).
+fn wheel_pair<'a>(
+    pos12: &Pose,
+    g1: &'a dyn Shape,
+    g2: &'a dyn Shape,
+    prediction: Real,
+) -> Option<(Key, &'a HeightField, &'a Cylinder, Pose)> {
+    if let (Some(hf), Some(cyl)) = (g1.as_heightfield(), g2.as_cylinder()) {
+        Some((Key::new(pos12, prediction, false, hf, cyl), hf, cyl, *pos12))
+    } else if let (Some(cyl), Some(hf)) = (g1.as_cylinder(), g2.as_heightfield()) {
+        let key = Key::new(pos12, prediction, true, hf, cyl);
+        Some((key, hf, cyl, pos12.inverse()))
+    } else {
+        None
+    }
 }
 
 impl QueryDispatcher for WheelGroundDispatcher {
@@ -126,13 +249,25 @@ impl PersistentQueryDispatcher<ContactManifoldData, ContactData> for WheelGround
         manifolds: &mut Vec<ContactManifold>,
         _workspace: &mut Option<ContactManifoldsWorkspace>,
     ) -> Result<(), Unsupported> {
-        if let (Some(hf), Some(cyl)) = (g1.as_heightfield(), g2.as_cylinder()) {
-            wheel_on_grid(hf, cyl, pos12, prediction, manifolds, false)
-        } else if let (Some(cyl), Some(hf)) = (g1.as_cylinder(), g2.as_heightfield()) {
-            wheel_on_grid(hf, cyl, &pos12.inverse(), prediction, manifolds, true)
-        } else {
-            Err(Unsupported)
+        let Some((key, hf, cyl, pose)) = wheel_pair(pos12, g1, g2, prediction) else {
+            return Err(Unsupported);
+        };
+        let features = self
+            .prefetched
+            .take(&key)
+            .unwrap_or_else(|| grid_features(hf, cyl, &pose, prediction))
+            .ok_or(Unsupported)?;
+        let mut m = Manifolds {
+            old: std::mem::take(manifolds),
+            out: manifolds,
+            pose: &pose,
+            flipped: key.flipped,
+        };
+        m.out.reserve(features.len());
+        for f in &features {
+            m.emit(f.subshape, f.n, &f.touches[..f.count]);
         }
+        Ok(())
     }
 
     fn contact_manifold_convex_convex(
@@ -147,6 +282,16 @@ impl PersistentQueryDispatcher<ContactManifoldData, ContactData> for WheelGround
     ) -> Result<(), Unsupported> {
         Err(Unsupported)
     }
+}
+
+/// One contact set of a wheel on a grid: its manifold's subshape id (its feature), normal
+/// (heightfield frame) and points.
+#[derive(Debug, Clone, Copy)]
+struct Feature {
+    subshape: u32,
+    n: Vector,
+    touches: [Touch; 2],
+    count: usize,
 }
 
 /// One contact in the heightfield's frame: the ground point, the wheel point and the signed
@@ -300,15 +445,14 @@ fn strict_summit(p: Vector, n: Vector, others: impl IntoIterator<Item = Option<V
         .all(|w| (w - p).dot(n) < -SUMMIT_TOLERANCE_M)
 }
 
-/// Builds the manifolds of a wheel (`pose`: cylinder in the heightfield's frame) on a grid.
-fn wheel_on_grid(
+/// The contact sets of a wheel (`pose`: cylinder in the heightfield's frame) on a grid, in the
+/// order their manifolds are built; `None` for grids left to parry.
+fn grid_features(
     hf: &HeightField,
     cyl: &Cylinder,
     pose: &Pose,
     prediction: Real,
-    manifolds: &mut Vec<ContactManifold>,
-    flipped: bool,
-) -> Result<(), Unsupported> {
+) -> Option<Vec<Feature>> {
     let wheel = Wheel {
         c: pose.translation,
         a: (pose.rotation * Vector::Y).normalize(),
@@ -320,17 +464,18 @@ fn wheel_on_grid(
     // within `prediction`: its interior comes at most diagonal²/(4R) closer than its corners.
     let (dx, dz) = (hf.cell_width(), hf.cell_height());
     let reach = prediction + (dx * dx + dz * dz) / (4.0 * wheel.r);
-    let Some(g) = Patch::around(hf, &aabb, &wheel, reach) else {
-        return Err(Unsupported);
-    };
+    let g = Patch::around(hf, &aabb, &wheel, reach)?;
     let rows = hf.nrows() + 1;
-    let old = std::mem::take(manifolds);
-    manifolds.reserve(old.len() + 8);
-    let mut m = Manifolds {
-        old,
-        out: manifolds,
-        pose,
-        flipped,
+    let mut out = Vec::with_capacity(8);
+    let mut emit = |subshape: u32, n: Vector, t: &[Touch]| {
+        let mut touches = [t[0]; 2];
+        touches[..t.len()].copy_from_slice(t);
+        out.push(Feature {
+            subshape,
+            n,
+            touches,
+            count: t.len(),
+        });
     };
     // Features are examined from their first corner; the patch's last row and column only
     // serve as neighbours.
@@ -361,7 +506,7 @@ fn wheel_on_grid(
                     if let Some((n, t, count)) =
                         near.then(|| wheel.on_face(tri, prediction)).flatten()
                     {
-                        m.emit(2 * vid + k as u32, n, &t[..count]);
+                        emit(2 * vid + k as u32, n, &t[..count]);
                     }
                 }
             }
@@ -396,7 +541,7 @@ fn wheel_on_grid(
                     continue;
                 };
                 if strict_summit(t[0].ground, n, far) {
-                    m.emit(EDGE_TAG | (3 * vid + kind as u32), n, &t[..count]);
+                    emit(EDGE_TAG | (3 * vid + kind as u32), n, &t[..count]);
                 }
             }
             // The vertex itself, if it is a strict summit towards the wheel.
@@ -404,12 +549,12 @@ fn wheel_on_grid(
                 let around = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, -1), (-1, 1)]
                     .map(|(di, dj)| g.at(i + di, j + dj));
                 if strict_summit(p00, n, around) {
-                    m.emit(VERTEX_TAG | vid, n, &[t]);
+                    emit(VERTEX_TAG | vid, n, &[t]);
                 }
             }
         }
     }
-    Ok(())
+    Some(out)
 }
 
 /// The touches among `first` and `second` that lie within `prediction`, in that order, and their

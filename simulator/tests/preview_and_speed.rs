@@ -1,4 +1,5 @@
-//! Terrain previews are PNG files of the expected shape; the speed measurement runs.
+//! Terrain previews are PNG files of the expected shape; the speed measurement runs; contacts
+//! found ahead of a step are used by it and change nothing.
 
 use rover_config::{LaunchConfig, TerrainKind};
 
@@ -112,4 +113,45 @@ fn friction_patches_show_in_both_views() {
             "{kind:?}: the patch is not drawn"
         );
     }
+}
+
+#[test]
+fn prefetched_wheel_contacts_are_used_and_change_nothing() {
+    use simulator::{Simulator, blank_hw_sensors, blank_truth, drive::SpeedHold};
+    let mut cfg = LaunchConfig::default();
+    cfg.terrain.kind = TerrainKind::Type2;
+    cfg.terrain.seed = 4;
+    let dt = cfg.stack.control_dt();
+    let mut plain = Simulator::new(&cfg).unwrap();
+    let mut ahead = Simulator::new(&cfg).unwrap();
+    let mut hold = SpeedHold::new(cfg.controller.speed_mps, cfg.rover.torque_max_nm);
+    let (mut hw, mut t1, mut t2) = (blank_hw_sensors(), blank_truth(), blank_truth());
+    let before = ahead.prefetch_counts();
+    for _ in 0..200 {
+        plain.sense(&mut hw, &mut t1);
+        ahead.sense(&mut hw, &mut t2);
+        assert_eq!(
+            format!("{t1:?}"),
+            format!("{t2:?}"),
+            "tick {}",
+            t1.header.tick
+        );
+        ahead.prefetch_contacts();
+        let m = hold.torques(&t1, dt);
+        plain.step_torques(&m);
+        ahead.step_torques(&m);
+    }
+    let (hits, misses) = ahead.prefetch_counts();
+    let (hits, misses) = (hits - before.0, misses - before.1);
+    // Six wheels on the grid, one step per tick: every wheel's contacts come from the prefetch
+    // but for pairs the broad phase only starts within a step.
+    assert!(
+        hits >= 6 * 200 * 9 / 10,
+        "{hits} prefetched, {misses} found in the step"
+    );
+    assert!(
+        misses * 100 <= hits,
+        "{hits} prefetched, {misses} found in the step"
+    );
+    assert_eq!(plain.prefetch_counts().0, 0);
 }

@@ -2,7 +2,8 @@
 //! wait (bounded) for the motor command of tick k, step one control period. With
 //! `stack.command_delay_ticks = 1` it steps period k with tick k−1's command right after
 //! publishing, while the stack computes tick k's, and then waits for it. In real time it steps
-//! against the wall clock and applies the newest motor command.
+//! against the wall clock and applies the newest motor command. While it waits, it finds the
+//! next step's wheel–ground contacts.
 
 use super::Ctx;
 use anyhow::Result;
@@ -50,6 +51,8 @@ pub fn main(ctx: &Ctx) -> Result<()> {
             pending = Some(motors_in.wait_until(wait, |m| m.header.tick == tick)?);
             continue;
         }
+        // The stack is computing this tick's command: find the step's contacts meanwhile.
+        sim.prefetch_contacts();
         let cmd = match metronome.as_mut() {
             None => motors_in.wait_until(wait, |m| m.header.tick == tick)?,
             Some(m) => {
