@@ -30,10 +30,12 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     while !terminating() {
         let tick = sim.tick();
         let origin = monotonic_ns();
-        sim.sense(&mut hw, &mut truth);
+        sim.fill_sensors(&mut hw);
         hw.header = ctx.rt.header(tick, origin);
-        truth.header = ctx.rt.header(tick, origin);
         hw_out.publish(&hw)?;
+        // The stack is on its way: the ground truth is off the control path.
+        sim.fill_truth(&mut truth);
+        truth.header = ctx.rt.header(tick, origin);
         truth_out.publish(&truth)?;
         if sim.finished() {
             // The scenario is over: keep the last state published and wait for the launcher.
