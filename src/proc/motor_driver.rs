@@ -4,9 +4,10 @@
 
 use super::Ctx;
 use anyhow::Result;
-use motor_driver::{EncoderRates, MotorDriver};
+use motor_driver::{EncoderRates, MotorDriver, wait_for_command_ns};
 use rover_runtime::{monotonic_ns, terminating};
 use shm_types::{HW_MOTORS, HW_SENSORS, HwMotors, HwSensors, WHEEL_CMD, WheelCmd};
+use std::time::Duration;
 
 pub fn main(ctx: &Ctx) -> Result<()> {
     let mut driver = MotorDriver::new(&ctx.cfg);
@@ -21,13 +22,22 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     let mut last_out: Option<u64> = None;
     let period_ns = ctx.period().as_nanos() as u64;
     let mut last_cmd_at: Option<(u64, u64)> = None; // (tick, arrival ns), real time
-    let wait = if ctx.lockstep() {
-        2 * ctx.timeout()
-    } else {
-        ctx.period()
-    };
+    let deadline = ctx.cfg.motor_driver.deadline_periods;
     while !terminating() {
-        let got = cmd_in.wait_until(wait, |c| last_out.is_none_or(|t| c.header.tick > t))?;
+        // Lockstep: the command of the tick after the last one actuated. Real time: any command
+        // newer than the last one received, also one that comes after its tick was actuated
+        // with the held command, until the next command is overdue or the held one stale.
+        let got = if ctx.lockstep() {
+            cmd_in.wait_until(2 * ctx.timeout(), |c| {
+                last_out.is_none_or(|t| c.header.tick > t)
+            })?
+        } else {
+            let since = last_cmd_at.map(|(_, at)| monotonic_ns().saturating_sub(at));
+            let wait = wait_for_command_ns(since, period_ns, deadline);
+            cmd_in.wait_until(Duration::from_nanos(wait), |c| {
+                last_cmd_at.is_none_or(|(t, _)| c.header.tick > t)
+            })?
+        };
         while let Some(hw) = hw_in.take()? {
             let step = last_hw.map_or(1, |p| hw.header.tick.saturating_sub(p.header.tick).max(1));
             rates = encoders.update(&hw, dt * step as f64);

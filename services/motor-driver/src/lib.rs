@@ -15,6 +15,8 @@
 
 mod driver;
 mod rates;
+mod schedule;
 
 pub use driver::{MotorDriver, blank_motors, command_is_fresh, deadbeat_brake_gain};
 pub use rates::EncoderRates;
+pub use schedule::wait_for_command_ns;
