@@ -84,7 +84,8 @@
 //!   their vertices; 3D terrains are heightfields. `FIX_INTERNAL_EDGES` on meshes/heightfields.
 //! - **Wheel–heightfield contacts** ([`wheel_ground`]): analytic rim–face, rim–edge and
 //!   rim–vertex contacts in place of parry's GJK against every triangle under a wheel (4.5×
-//!   faster on type 2; same validation errors and tactile accuracy).
+//!   faster on type 2; same validation errors and tactile accuracy). The simulator process finds
+//!   the next step's while it waits for the motor command ([`Simulator::prefetch_contacts`]).
 //! - **Exact wheel contacts** ([`contact::WheelContactHook`]): parry's cylinder–triangle contacts
 //!   come from GJK on the curved rim, whose points are off by up to ~0.5° of arc; as solver lever
 //!   arms they give a resting wheel a spurious torque comparable to its rolling resistance (the

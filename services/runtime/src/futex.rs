@@ -1,9 +1,10 @@
 //! A wake-up for iceoryx2 events through a Linux futex in the event's shared memory.
 //!
-//! iceoryx2's default inter-process event sends a datagram over a unix socket per wake-up
-//! (17 µs a hop here); its semaphore event polls when given a timeout. A futex word is a counter
-//! of pending wake-ups: the notifier increments it and wakes one sleeper, the listener sleeps in
-//! the kernel until the word is non-zero or its timeout passes (8 µs a hop here).
+//! iceoryx2's default inter-process event sends a datagram over a unix socket per wake-up; its
+//! semaphore event polls when given a timeout. A futex word is a counter of pending wake-ups: the
+//! notifier increments it and wakes one sleeper, the listener sleeps in the kernel until the word
+//! is non-zero or its timeout passes. One hop of the stack: 9.4 µs, against 12.6 µs through the
+//! socket (`examples/pingpong`, docs/PERFORMANCE.md).
 
 use core::fmt::Debug;
 use core::marker::PhantomData;
