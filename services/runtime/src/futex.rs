@@ -42,18 +42,33 @@ fn futex(word: &AtomicU32, op: libc::c_int, val: u32, timeout: Option<&libc::tim
     unsafe { libc::syscall(libc::SYS_futex, word.as_ptr(), op, val, t, 0usize, 0u32) }
 }
 
+/// The futex word of an event, in its shared memory.
+#[derive(Debug)]
+struct Word(NonNull<AtomicU32>);
+
+// SAFETY: the pointer is into the event's shared memory, which the owning `EventImpl` keeps
+// mapped for the whole life of the handle or waiter holding it; all access is atomic.
+unsafe impl Send for Word {}
+// SAFETY: as for Send.
+unsafe impl Sync for Word {}
+
+impl Word {
+    fn new(word: &AtomicU32) -> Self {
+        Self(NonNull::from(word))
+    }
+
+    fn get(&self) -> &AtomicU32 {
+        // SAFETY: see the Send impl: the word outlives its holder.
+        unsafe { self.0.as_ref() }
+    }
+}
+
 /// The notifier's side: increments the word and wakes the listener.
 #[derive(Debug)]
 pub struct FutexHandle<E, S> {
-    pending: NonNull<AtomicU32>,
-    _data: PhantomData<(E, S)>,
+    pending: Word,
+    _data: PhantomData<fn() -> (E, S)>,
 }
-
-// SAFETY: the pointer is into the event's shared memory, which the owning `EventImpl` keeps
-// mapped for the handle's whole life; all access is atomic.
-unsafe impl<E, S> Send for FutexHandle<E, S> {}
-// SAFETY: as for Send.
-unsafe impl<E, S> Sync for FutexHandle<E, S> {}
 
 impl<E, S> Abandonable for FutexHandle<E, S> {
     unsafe fn abandon_in_place(_this: NonNull<Self>) {}
@@ -68,14 +83,13 @@ impl<E: EventState, S: DynamicStorage<State<E, FutexMgmt>>> HandlerInterface<E, 
         mgmt: &FutexMgmt,
     ) -> Result<Self, NotifierOpenError> {
         Ok(Self {
-            pending: NonNull::from(&mgmt.pending),
+            pending: Word::new(&mgmt.pending),
             _data: PhantomData,
         })
     }
 
     fn notify(&self) -> Result<(), NotifierNotifyError> {
-        // SAFETY: see the Send impl: the word outlives the handle.
-        let word = unsafe { self.pending.as_ref() };
+        let word = self.pending.get();
         word.fetch_add(1, Ordering::Release);
         if futex(word, libc::FUTEX_WAKE, 1, None) < 0 {
             return Err(NotifierNotifyError::InternalFailure);
@@ -87,14 +101,9 @@ impl<E: EventState, S: DynamicStorage<State<E, FutexMgmt>>> HandlerInterface<E, 
 /// The listener's side: sleeps in the kernel until the word is non-zero.
 #[derive(Debug)]
 pub struct FutexWaiter<E, S> {
-    pending: NonNull<AtomicU32>,
-    _data: PhantomData<(E, S)>,
+    pending: Word,
+    _data: PhantomData<fn() -> (E, S)>,
 }
-
-// SAFETY: as for FutexHandle.
-unsafe impl<E, S> Send for FutexWaiter<E, S> {}
-// SAFETY: as for FutexHandle.
-unsafe impl<E, S> Sync for FutexWaiter<E, S> {}
 
 impl<E, S> Abandonable for FutexWaiter<E, S> {
     unsafe fn abandon_in_place(_this: NonNull<Self>) {}
@@ -102,8 +111,7 @@ impl<E, S> Abandonable for FutexWaiter<E, S> {
 
 impl<E, S> FutexWaiter<E, S> {
     fn word(&self) -> &AtomicU32 {
-        // SAFETY: see the Send impl of FutexHandle: the word outlives the waiter.
-        unsafe { self.pending.as_ref() }
+        self.pending.get()
     }
 
     /// Takes every pending wake-up; whether there was one.
@@ -168,7 +176,7 @@ impl<E: EventState, S: DynamicStorage<State<E, FutexMgmt>>> WaiterInterface<E, F
             pending: AtomicU32::new(0),
         });
         Ok(Self {
-            pending: NonNull::from(&mgmt.pending),
+            pending: Word::new(&mgmt.pending),
             _data: PhantomData,
         })
     }
