@@ -35,7 +35,12 @@ pub struct FutexMgmt {
 unsafe impl ZeroCopySend for FutexMgmt {}
 
 /// `futex(2)` on a word shared between processes (not `FUTEX_PRIVATE_FLAG`).
-fn futex(word: &AtomicU32, op: libc::c_int, val: u32, timeout: Option<&libc::timespec>) -> i64 {
+fn futex(
+    word: &AtomicU32,
+    op: libc::c_int,
+    val: u32,
+    timeout: Option<&libc::timespec>,
+) -> libc::c_long {
     let t = timeout.map_or(core::ptr::null(), |t| t as *const libc::timespec);
     // SAFETY: `word` is a live, aligned u32; the kernel only reads it (WAIT) or the wait queue
     // keyed by its address (WAKE); `t` is null or a valid relative timeout.
@@ -141,7 +146,7 @@ impl<E, S> FutexWaiter<E, S> {
             };
             if futex(self.word(), libc::FUTEX_WAIT, 0, left.as_ref()) < 0 {
                 match std::io::Error::last_os_error().raw_os_error() {
-                    // Already non-zero, timed out, or woken for another word: look again.
+                    // The word was already non-zero, or the timeout passed: look again.
                     Some(libc::EAGAIN | libc::ETIMEDOUT) => {}
                     Some(libc::EINTR) => return Err(ListenerWaitError::InterruptSignal),
                     _ => return Err(ListenerWaitError::InternalFailure),
