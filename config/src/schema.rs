@@ -141,8 +141,8 @@ pub struct ProcessEntry {
     /// Restarts allowed before the launcher gives up on this process.
     #[serde(default = "default_max_restarts")]
     pub max_restarts: u32,
-    /// CPU cores the process may run on (empty: any), e.g. the simulator on one core and the
-    /// chain on the other, so each keeps its caches and the chain's hops stay on one core.
+    /// CPU cores the process may run on (empty: any), e.g. to keep the simulator's caches to
+    /// itself on a machine with cores to spare.
     #[serde(default)]
     pub cpus: Vec<u32>,
 }
