@@ -24,35 +24,32 @@ fn unknown_key_is_named_with_its_line() {
     assert!(msg.contains("line 3"), "{msg}");
 }
 
+/// The message a launch file `text` is rejected with.
+fn rejection(text: &str) -> String {
+    from_str(text, "bad.toml", &[]).unwrap_err().to_string()
+}
+
 #[test]
 fn syntax_error_names_the_line() {
-    let msg = from_str("[stack]\ncontrol_hz = = 1\n", "s.toml", &[])
-        .unwrap_err()
-        .to_string();
-    assert!(msg.contains("s.toml") && msg.contains("line 2"), "{msg}");
+    let msg = rejection("[stack]\ncontrol_hz = = 1\n");
+    assert!(msg.contains("bad.toml") && msg.contains("line 2"), "{msg}");
 }
 
 #[test]
 fn negative_rate_is_rejected_by_key() {
-    let msg = from_str("[stack]\ncontrol_hz = -5\n", "n.toml", &[])
-        .unwrap_err()
-        .to_string();
+    let msg = rejection("[stack]\ncontrol_hz = -5\n");
     assert!(msg.contains("stack.control_hz"), "{msg}");
 }
 
 #[test]
 fn physics_rate_must_be_a_multiple() {
-    let msg = from_str("[stack]\nphysics_hz = 1050\n", "m.toml", &[])
-        .unwrap_err()
-        .to_string();
+    let msg = rejection("[stack]\nphysics_hz = 1050\n");
     assert!(msg.contains("stack.physics_hz"), "{msg}");
 }
 
 #[test]
 fn command_delay_is_zero_or_one_tick() {
-    let msg = from_str("[stack]\ncommand_delay_ticks = 2\n", "d.toml", &[])
-        .unwrap_err()
-        .to_string();
+    let msg = rejection("[stack]\ncommand_delay_ticks = 2\n");
     assert!(msg.contains("stack.command_delay_ticks"), "{msg}");
     assert!(from_str("[stack]\ncommand_delay_ticks = 1\n", "d.toml", &[]).is_ok());
 }
@@ -98,9 +95,7 @@ fn process_overrides_address_entries_by_name() {
 
 #[test]
 fn unknown_process_is_rejected() {
-    let msg = from_str("[[process]]\nname = \"planner\"\n", "u.toml", &[])
-        .unwrap_err()
-        .to_string();
+    let msg = rejection("[[process]]\nname = \"planner\"\n");
     assert!(
         msg.contains("process[0].name") && msg.contains("planner"),
         "{msg}"
@@ -139,9 +134,6 @@ fn friction_patches_parse_and_a_bad_one_is_named() {
     let cfg = from_str(&patch("[0.5, 1.0]"), "p.toml", &[]).unwrap();
     assert_eq!(cfg.terrain.friction_at(0.7, 0.0), 0.3);
     assert_eq!(cfg.terrain.friction_at(0.2, 0.0), 0.7);
-    let err = from_str(&patch("[1.0, 0.5]"), "p.toml", &[]).unwrap_err();
-    assert!(
-        err.to_string().contains("terrain.friction_patches[0].x_m"),
-        "{err}"
-    );
+    let msg = rejection(&patch("[1.0, 0.5]"));
+    assert!(msg.contains("terrain.friction_patches[0].x_m"), "{msg}");
 }
