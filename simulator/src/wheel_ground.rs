@@ -467,15 +467,13 @@ fn grid_features(
     let g = Patch::around(hf, &aabb, &wheel, reach)?;
     let rows = hf.nrows() + 1;
     let mut out = Vec::with_capacity(8);
-    let mut emit = |subshape: u32, n: Vector, t: &[Touch]| {
-        let mut touches = [t[0]; 2];
-        touches[..t.len()].copy_from_slice(t);
+    let mut emit = |subshape, n, touches, count| {
         out.push(Feature {
             subshape,
             n,
             touches,
-            count: t.len(),
-        });
+            count,
+        })
     };
     // Features are examined from their first corner; the patch's last row and column only
     // serve as neighbours.
@@ -506,7 +504,7 @@ fn grid_features(
                     if let Some((n, t, count)) =
                         near.then(|| wheel.on_face(tri, prediction)).flatten()
                     {
-                        emit(2 * vid + k as u32, n, &t[..count]);
+                        emit(2 * vid + k as u32, n, t, count);
                     }
                 }
             }
@@ -541,7 +539,7 @@ fn grid_features(
                     continue;
                 };
                 if strict_summit(t[0].ground, n, far) {
-                    emit(EDGE_TAG | (3 * vid + kind as u32), n, &t[..count]);
+                    emit(EDGE_TAG | (3 * vid + kind as u32), n, t, count);
                 }
             }
             // The vertex itself, if it is a strict summit towards the wheel.
@@ -549,7 +547,7 @@ fn grid_features(
                 let around = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, -1), (-1, 1)]
                     .map(|(di, dj)| g.at(i + di, j + dj));
                 if strict_summit(p00, n, around) {
-                    emit(VERTEX_TAG | vid, n, &[t]);
+                    emit(VERTEX_TAG | vid, n, [t; 2], 1);
                 }
             }
         }
