@@ -127,7 +127,8 @@ pub struct Simulator {
     slip_total: [f64; WHEELS],
     tick_pos: DVec3,
     braking: bool,
-    prefetched: Arc<Prefetched>,
+    /// Contacts found ahead of a step, when the analytic wheel–heightfield contacts are in use.
+    prefetched: Option<Arc<Prefetched>>,
 }
 
 impl std::fmt::Debug for Simulator {
@@ -181,11 +182,10 @@ impl Simulator {
 
         let mut world = PhysicsWorld::new();
         let analytic = cfg.sim.wheel_contacts == rover_config::WheelContacts::Analytic;
-        let prefetched = Arc::new(Prefetched::default());
-        if analytic {
-            world.narrow_phase = NarrowPhase::with_query_dispatcher(
-                crate::wheel_ground::dispatcher(prefetched.clone()),
-            );
+        let prefetched = analytic.then(|| Arc::new(Prefetched::default()));
+        if let Some(p) = &prefetched {
+            world.narrow_phase =
+                NarrowPhase::with_query_dispatcher(crate::wheel_ground::dispatcher(p.clone()));
         }
         world.gravity = Vector::new(0.0, 0.0, -GRAVITY as Real);
         let ip = &mut world.integration_parameters;
@@ -382,20 +382,23 @@ impl Simulator {
 
     /// Finds the next physics step's wheel–ground contacts now, from the current poses, for the
     /// step to reuse: the simulator process calls it while it waits for the motor command, which
-    /// takes this work off the lockstep's critical path. Changes no result.
-    pub fn prefetch_contacts(&mut self) {
-        self.prefetched.fill(
-            &self.world.colliders,
-            &self.world.narrow_phase,
-            &self.h.wheel_colliders,
-            self.world.integration_parameters.prediction_distance(),
-        );
+    /// takes this work off the lockstep's critical path. Changes no result; does nothing with
+    /// `sim.wheel_contacts = "parry"`.
+    pub fn prefetch_contacts(&self) {
+        if let Some(p) = &self.prefetched {
+            p.fill(
+                &self.world.colliders,
+                &self.world.narrow_phase,
+                &self.h.wheel_colliders,
+                self.world.integration_parameters.prediction_distance(),
+            );
+        }
     }
 
     /// (wheel–ground contact sets the steps took from [`Simulator::prefetch_contacts`], found
     /// during a step) since the start.
     pub fn prefetch_counts(&self) -> (u64, u64) {
-        self.prefetched.counts()
+        self.prefetched.as_ref().map_or((0, 0), |p| p.counts())
     }
 
     /// One control period with the given motor torques (N·m, saturated, non-finite as 0).
