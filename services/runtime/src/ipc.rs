@@ -1,7 +1,8 @@
 //! Ports: every topic is a publish-subscribe service plus an event service of the same name, both
 //! opened here with the same settings, so every process (and a restarted one) agrees on them.
-//! Both are of the stack's service variant ([`crate::service::Service`]: futex wake-ups).
+//! Both are of the stack's service variant ([`StackService`]: futex wake-ups).
 
+use crate::service::StackService;
 use crate::{RuntimeError, resources::iceoryx_config, signals::terminating};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -29,7 +30,7 @@ const CONTROL_BUFFER: usize = 4;
 
 /// A process's connection to the run: its node, service prefix and identity.
 pub struct Runtime {
-    node: Node<crate::service::Service>,
+    node: Node<StackService>,
     prefix: String,
     name: String,
     incarnation: u64,
@@ -73,7 +74,7 @@ impl Runtime {
             .name(&node_name)
             .config(&config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<crate::service::Service>()
+            .create::<StackService>()
             .map_err(|e| err(format!("{e:?}")))?;
         Ok(Self {
             node,
@@ -101,7 +102,7 @@ impl Runtime {
     fn pubsub<T: Payload>(
         &self,
         topic: &Topic,
-    ) -> Result<(String, PubSubFactory<crate::service::Service, T, ()>), RuntimeError> {
+    ) -> Result<(String, PubSubFactory<StackService, T, ()>), RuntimeError> {
         let full = shm_types::service_name(&self.prefix, topic);
         let name = ServiceName::new(&full).map_err(|e| RuntimeError::Service {
             service: full.clone(),
@@ -128,10 +129,8 @@ impl Runtime {
     fn event(
         &self,
         full: &str,
-    ) -> Result<
-        iceoryx2::service::port_factory::event::PortFactory<crate::service::Service>,
-        RuntimeError,
-    > {
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<StackService>, RuntimeError>
+    {
         let name = ServiceName::new(full).map_err(|e| RuntimeError::Service {
             service: full.to_string(),
             message: format!("{e:?}"),
@@ -272,8 +271,8 @@ impl Runtime {
 /// A subscribed topic with its wake-up listener.
 pub struct Input<T: Payload> {
     service: String,
-    subscriber: Subscriber<crate::service::Service, T, ()>,
-    listener: Listener<crate::service::Service>,
+    subscriber: Subscriber<StackService, T, ()>,
+    listener: Listener<StackService>,
     latest: Option<T>,
 }
 
@@ -384,9 +383,9 @@ impl<T: Payload> Input<T> {
 /// A published topic with its notifier.
 pub struct Output<T: Payload> {
     service: String,
-    factory: PubSubFactory<crate::service::Service, T, ()>,
-    publisher: Publisher<crate::service::Service, T, ()>,
-    notifier: Notifier<crate::service::Service>,
+    factory: PubSubFactory<StackService, T, ()>,
+    publisher: Publisher<StackService, T, ()>,
+    notifier: Notifier<StackService>,
 }
 
 impl<T: Payload> Debug for Output<T> {

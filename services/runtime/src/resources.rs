@@ -1,5 +1,6 @@
 //! Per-run iceoryx2 configuration and clean-up of a run's shared-memory resources.
 
+use crate::service::StackService;
 use iceoryx2::prelude::*;
 use std::path::PathBuf;
 
@@ -73,7 +74,7 @@ pub fn cleanup_run(prefix: &str) -> usize {
 pub fn alive_nodes(prefix: &str) -> usize {
     let config = iceoryx_config(prefix);
     let mut n = 0;
-    let _ = Node::<crate::service::Service>::list(&config, |state| {
+    let _ = Node::<StackService>::list(&config, |state| {
         if let NodeState::Alive(_) = state {
             n += 1;
         }
@@ -86,7 +87,7 @@ pub fn alive_nodes(prefix: &str) -> usize {
 pub fn cleanup_dead_nodes(prefix: &str) {
     let config = iceoryx_config(prefix);
     let mut dead = Vec::new();
-    let _ = Node::<crate::service::Service>::list(&config, |state| {
+    let _ = Node::<StackService>::list(&config, |state| {
         if let NodeState::Dead(view) = state {
             dead.push(view);
         }

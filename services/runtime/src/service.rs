@@ -13,12 +13,12 @@ use iceoryx2_cal::*;
 
 /// iceoryx2's `ipc::Service` with futex events.
 #[derive(Debug, Clone)]
-pub struct Service {}
+pub struct StackService {}
 
 type EventStorage =
     dynamic_storage::posix_shared_memory::Storage<State<RelocatableCountingBitSet, FutexMgmt>>;
 
-impl iceoryx2::service::Service for Service {
+impl iceoryx2::service::Service for StackService {
     type StaticStorage = static_storage::recommended::Ipc;
     type ConfigSerializer = serialize::recommended::Recommended;
     type PersistentDynamicStorage<T: Debug + Send + Sync + ZeroCopySend + 'static> =
@@ -41,4 +41,4 @@ impl iceoryx2::service::Service for Service {
     type UniqueId = iceoryx2::unique_id_generator::unique_system_id::UniqueSystemId;
 }
 
-impl iceoryx2::service::internal::ServiceInternal<Service> for Service {}
+impl iceoryx2::service::internal::ServiceInternal<StackService> for StackService {}
