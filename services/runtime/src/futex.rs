@@ -47,54 +47,37 @@ fn futex(
     unsafe { libc::syscall(libc::SYS_futex, word.as_ptr(), op, val, t, 0usize, 0u32) }
 }
 
-/// The futex word of an event, in its shared memory.
+/// Either end of an event's futex word: the notifier's handle (increments the word and wakes
+/// the listener) and the listener's waiter (sleeps in the kernel until the word is non-zero).
 #[derive(Debug)]
-struct Word(NonNull<AtomicU32>);
-
-// SAFETY: the pointer is into the event's shared memory, which the owning `EventImpl` keeps
-// mapped for the whole life of the handle or waiter holding it; all access is atomic.
-unsafe impl Send for Word {}
-// SAFETY: as for Send.
-unsafe impl Sync for Word {}
-
-impl Word {
-    fn new(word: &AtomicU32) -> Self {
-        Self(NonNull::from(word))
-    }
-
-    fn get(&self) -> &AtomicU32 {
-        // SAFETY: see the Send impl: the word outlives its holder.
-        unsafe { self.0.as_ref() }
-    }
-}
-
-/// The notifier's side: increments the word and wakes the listener.
-#[derive(Debug)]
-pub struct FutexHandle<E, S> {
-    pending: Word,
+pub struct FutexEnd<E, S> {
+    pending: NonNull<AtomicU32>,
     _data: PhantomData<fn() -> (E, S)>,
 }
 
-impl<E, S> Abandonable for FutexHandle<E, S> {
+// SAFETY: the pointer is into the event's shared memory, which the owning `EventImpl` keeps
+// mapped for the whole life of the end holding it; all access is atomic.
+unsafe impl<E, S> Send for FutexEnd<E, S> {}
+// SAFETY: as for Send.
+unsafe impl<E, S> Sync for FutexEnd<E, S> {}
+
+impl<E, S> Abandonable for FutexEnd<E, S> {
     unsafe fn abandon_in_place(_this: NonNull<Self>) {}
 }
 
 impl<E: EventState, S: DynamicStorage<State<E, FutexMgmt>>> HandlerInterface<E, FutexMgmt, S>
-    for FutexHandle<E, S>
+    for FutexEnd<E, S>
 {
     fn open(
         _name: &FileName,
         _config: &Configuration,
         mgmt: &FutexMgmt,
     ) -> Result<Self, NotifierOpenError> {
-        Ok(Self {
-            pending: Word::new(&mgmt.pending),
-            _data: PhantomData,
-        })
+        Ok(Self::at(&mgmt.pending))
     }
 
     fn notify(&self) -> Result<(), NotifierNotifyError> {
-        let word = self.pending.get();
+        let word = self.word();
         word.fetch_add(1, Ordering::Release);
         if futex(word, libc::FUTEX_WAKE, 1, None) < 0 {
             return Err(NotifierNotifyError::InternalFailure);
@@ -103,20 +86,17 @@ impl<E: EventState, S: DynamicStorage<State<E, FutexMgmt>>> HandlerInterface<E, 
     }
 }
 
-/// The listener's side: sleeps in the kernel until the word is non-zero.
-#[derive(Debug)]
-pub struct FutexWaiter<E, S> {
-    pending: Word,
-    _data: PhantomData<fn() -> (E, S)>,
-}
+impl<E, S> FutexEnd<E, S> {
+    fn at(word: &AtomicU32) -> Self {
+        Self {
+            pending: NonNull::from(word),
+            _data: PhantomData,
+        }
+    }
 
-impl<E, S> Abandonable for FutexWaiter<E, S> {
-    unsafe fn abandon_in_place(_this: NonNull<Self>) {}
-}
-
-impl<E, S> FutexWaiter<E, S> {
     fn word(&self) -> &AtomicU32 {
-        self.pending.get()
+        // SAFETY: see the Send impl: the word outlives this end.
+        unsafe { self.pending.as_ref() }
     }
 
     /// Takes every pending wake-up; whether there was one.
@@ -157,7 +137,7 @@ impl<E, S> FutexWaiter<E, S> {
 }
 
 impl<E: EventState, S: DynamicStorage<State<E, FutexMgmt>>> WaiterInterface<E, FutexMgmt, S>
-    for FutexWaiter<E, S>
+    for FutexEnd<E, S>
 {
     const IS_FILE_DESCRIPTOR_BASED: bool = false;
 
@@ -180,10 +160,7 @@ impl<E: EventState, S: DynamicStorage<State<E, FutexMgmt>>> WaiterInterface<E, F
         let mgmt = mgmt.write(FutexMgmt {
             pending: AtomicU32::new(0),
         });
-        Ok(Self {
-            pending: Word::new(&mgmt.pending),
-            _data: PhantomData,
-        })
+        Ok(Self::at(&mgmt.pending))
     }
 
     fn try_wait(&self) -> Result<(), ListenerWaitError> {
@@ -206,7 +183,7 @@ impl<E: EventState, S: DynamicStorage<State<E, FutexMgmt>>> WaiterInterface<E, F
 }
 
 /// The event concept the stack's service variant uses.
-pub type FutexEvent<E, S> = EventImpl<E, FutexMgmt, S, FutexHandle<E, S>, FutexWaiter<E, S>>;
+pub type FutexEvent<E, S> = EventImpl<E, FutexMgmt, S, FutexEnd<E, S>, FutexEnd<E, S>>;
 
 #[cfg(test)]
 mod tests {
@@ -216,8 +193,8 @@ mod tests {
     use iceoryx2_cal::dynamic_storage::posix_shared_memory::Storage;
 
     type S = Storage<State<RelocatableCountingBitSet, FutexMgmt>>;
-    type Waiter = FutexWaiter<RelocatableCountingBitSet, S>;
-    type Handle = FutexHandle<RelocatableCountingBitSet, S>;
+    type Waiter = FutexEnd<RelocatableCountingBitSet, S>;
+    type Handle = FutexEnd<RelocatableCountingBitSet, S>;
 
     fn pair(mgmt: &mut MaybeUninit<FutexMgmt>) -> (Waiter, Handle) {
         let name = FileName::new(b"futex_test").unwrap();
