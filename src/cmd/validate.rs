@@ -121,6 +121,10 @@ pub struct ValidateArgs {
     /// Worker threads (default: the machine's cores, at most 4).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Runs only pose K of the `--poses`/`--seed` set (same terrain, same sample), e.g. to look
+    /// again at the pose a failure names.
+    #[arg(long, value_name = "K")]
+    pub pose: Option<usize>,
 }
 
 /// One validated pose.
@@ -220,7 +224,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<()> {
             .set
             .iter()
             .any(|s| s.split('=').next().map(str::trim) == Some("terrain.kind"));
-    let bar = ProgressBar::new(args.poses as u64);
+    let bar = ProgressBar::new(if args.pose.is_some() { 1 } else { args.poses } as u64);
     if let Ok(style) =
         ProgressStyle::with_template("{bar:40} {pos}/{len} poses [{elapsed_precise} < {eta}]")
     {
@@ -238,6 +242,7 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<()> {
         seed: args.seed,
         hold: args.hold,
         jobs,
+        only: args.pose,
     };
     let report = validate(&cfg, &opts, &|| bar.inc(1))?;
     bar.finish_and_clear();
@@ -279,6 +284,8 @@ pub struct Options {
     pub hold: Hold,
     /// Worker threads.
     pub jobs: usize,
+    /// Only this pose of the set.
+    pub only: Option<usize>,
 }
 
 /// Validates the model on `opts.poses` poses; `progress` is called once per finished pose.
@@ -324,22 +331,32 @@ pub fn validate(
         }
     }
 
+    let ks: Vec<usize> = match opts.only {
+        Some(k) if k >= poses => {
+            bail!(
+                "--pose {k}: the set has poses 0 to {} (--poses {poses})",
+                poses.saturating_sub(1)
+            )
+        }
+        Some(k) => vec![k],
+        None => (0..poses).collect(),
+    };
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<Outcome, String>>>> = Mutex::new(vec![None; poses]);
+    let results: Mutex<Vec<Option<Result<Outcome, String>>>> = Mutex::new(vec![None; ks.len()]);
     std::thread::scope(|s| {
-        for _ in 0..opts.jobs.clamp(1, poses.max(1)) {
+        for _ in 0..opts.jobs.clamp(1, ks.len().max(1)) {
             s.spawn(|| {
                 loop {
-                    let k = next.fetch_add(1, Ordering::Relaxed);
-                    if k >= poses {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&k) = ks.get(i) else {
                         break;
-                    }
+                    };
                     let (tcfg, terrain) = &terrains[slots[k]];
                     let mut c = cfg.clone();
                     c.terrain = tcfg.clone();
                     let r = validate_slot(&c, terrain, k, opts).map_err(|e| format!("{e:#}"));
                     if let Ok(mut v) = results.lock() {
-                        v[k] = Some(r);
+                        v[i] = Some(r);
                     }
                     progress();
                 }
@@ -350,9 +367,9 @@ pub fn validate(
         .into_inner()
         .map_err(|_| anyhow::anyhow!("a validation worker panicked"))?;
 
-    let mut per_pose = Vec::with_capacity(poses);
+    let mut per_pose = Vec::with_capacity(ks.len());
     let mut resampled: BTreeMap<String, usize> = BTreeMap::new();
-    for (k, r) in results.into_iter().enumerate() {
+    for (&k, r) in ks.iter().zip(results) {
         let out = match r {
             Some(Ok(o)) => o,
             Some(Err(e)) => bail!("pose {k}: {e}"),
@@ -371,7 +388,7 @@ pub fn validate(
         .collect();
     corrections.sort_by(f64::total_cmp);
     Ok(Report {
-        poses,
+        poses: per_pose.len(),
         worst_normal_error_frac_weight: worst(&|p| p.worst_error_frac_weight),
         worst_drift_m: worst(&|p| p.drift_m),
         worst_true_state_normal_error_frac_weight: worst(&|p| p.worst_true_error_frac_weight),
