@@ -84,6 +84,48 @@ fn validate_model_agrees_with_rapier_on_twelve_poses() {
     assert!(mean < 0.025, "mean worst-wheel error {mean}");
 }
 
+/// Runs `rover validate-model --poses 100 --seed SEED --pose K --json` and returns its report.
+fn validate_one_pose(seed: u64, k: usize) -> serde_json::Value {
+    let out = rover()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["validate-model", "launch.toml", "--poses", "100", "--json"])
+        .args(["--seed", &seed.to_string(), "--pose", &k.to_string()])
+        .output()
+        .expect("run rover validate-model");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "pose {k} of seed {seed}:\n{stderr}");
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("bad JSON ({e}): {stderr}"))
+}
+
+#[test]
+fn validate_model_holds_where_a_wheel_presses_a_step_with_its_corner_or_side() {
+    // Poses of the 100-pose sets on type 2 that failed while the analytic wheel contacts
+    // missed grid corners and edges inside a wheel's rim edge or flat side (a step's corner, a
+    // step's wall): seed 5 poses 77 and 97 drifted 9.3 and 7.3 mm (and 97 erred by 6.8% of
+    // the weight), seed 1 pose 61 drifted 3.6 mm.
+    for (seed, k) in [(5, 77), (5, 97), (1, 61)] {
+        let r = validate_one_pose(seed, k);
+        assert_eq!(r["poses"], 1);
+        let p = &r["per_pose"][0];
+        assert_eq!(p["pose"], k);
+        assert_eq!(p["terrain"], "type2");
+        let drift = p["drift_m"].as_f64().unwrap();
+        let err = p["worst_error_frac_weight"].as_f64().unwrap();
+        assert!(drift < 1e-3, "seed {seed} pose {k}: drift {drift} m");
+        assert!(
+            err < 0.05,
+            "seed {seed} pose {k}: normal force error {err} of the weight"
+        );
+    }
+    let out = rover()
+        .args(["validate-model", "--poses", "10", "--pose", "10"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--pose 10"), "{stderr}");
+}
+
 #[test]
 fn validate_model_reports_a_bad_launch_key_and_runs_on_a_fixed_terrain() {
     let out = rover()

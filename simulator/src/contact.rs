@@ -148,8 +148,6 @@ pub struct WheelContactHook {
     pub radius: Real,
     /// Half the wheel width.
     pub half_width: Real,
-    /// Heightfield contacts come exact from [`crate::wheel_ground`]: leave them alone.
-    pub exact_heightfields: bool,
     /// Ground rectangles with their own friction (`terrain.friction_patches`), first match wins.
     pub patches: Vec<rover_config::FrictionPatch>,
     /// The physics step (s): a speculative contact that cannot close within it is left out.
@@ -319,10 +317,11 @@ impl PhysicsHooks for WheelContactHook {
         };
         self.apply_patch_friction(ctx, wheel_is_1);
         self.cull_speculative(ctx, body, wheel_is_1);
-        let Some(ground_shape) = ctx.colliders.get(ground).map(|c| c.shape()) else {
-            return;
-        };
-        if self.exact_heightfields && ground_shape.as_heightfield().is_some() {
+        // Contacts from [`crate::wheel_ground`] are exact already.
+        if ctx
+            .rigid()
+            .is_some_and(|m| m.manifold.data.user_data == crate::wheel_ground::EXACT_CONTACTS)
+        {
             return;
         }
         let Some(rb) = ctx.bodies.get(body) else {

@@ -223,7 +223,6 @@ impl Simulator {
                 .collect(),
             radius: geom.radius as Real,
             half_width: (0.5 * geom.width) as Real,
-            exact_heightfields: analytic,
             patches: cfg.terrain.friction_patches.clone(),
             step_dt: dt as Real,
         };

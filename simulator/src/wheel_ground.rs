@@ -18,6 +18,14 @@
 //! contacts only), so no contact is found twice. Contacts with the wheel's flat sides come only
 //! from vertices. Grids with removed or zigzag cells are left to parry.
 //!
+//! These cases do not cover every way a grid can cut into a wheel: a step's corner inside the
+//! rim's edge that is no summit, or a step's wall against a flat side, touch through no face,
+//! convex edge or summit. So every step checks that each grid vertex and edge lying more than
+//! [`UNCOVERED_DEPTH_M`] inside the wheel is reached, as deep, by a contact found at one of
+//! its faces, edges or itself; if one is not, that wheel's contacts for this step are parry's
+//! (about 2% of a type-2 drive's wheel steps). A test checks on random wheel poses over a
+//! type-2 grid that no penetration deeper than 0.5 mm goes unreached otherwise.
+//!
 //! The contacts of the next step can be found ahead of it ([`Prefetched`]): the simulator process
 //! does so while it waits for the motor command, and the step only copies them.
 //!
@@ -43,6 +51,18 @@ pub const VERTEX_TAG: u32 = 1 << 31;
 /// Subshape ids of edges: `EDGE_TAG | 3·vertex + kind` (0: along rows, 1: along columns,
 /// 2: the cell's diagonal).
 pub const EDGE_TAG: u32 = 1 << 30;
+/// `user_data` of the manifolds built here: their contacts are exact, the wheel hook leaves
+/// them alone (manifolds of wheels left to parry carry 0).
+pub const EXACT_CONTACTS: u32 = 0x5748_4c31;
+/// A grid vertex or edge this deep inside a wheel must be reached by one of the contacts found
+/// at it, else the wheel is left to parry (m).
+pub const UNCOVERED_DEPTH_M: Real = 2e-4;
+/// Grid vertices inside a wheel deeper than [`UNCOVERED_DEPTH_M`] checked per step; more leave
+/// the wheel to parry.
+const DEEP_VERTICES: usize = 32;
+/// Grid edges inside a wheel deeper than [`UNCOVERED_DEPTH_M`] checked per step; more leave the
+/// wheel to parry.
+const DEEP_EDGES: usize = 32;
 /// A neighbour counts as higher than a vertex along a direction only beyond this (m).
 const SUMMIT_TOLERANCE_M: Real = 1e-6;
 
@@ -247,16 +267,22 @@ impl PersistentQueryDispatcher<ContactManifoldData, ContactData> for WheelGround
         g2: &dyn Shape,
         prediction: Real,
         manifolds: &mut Vec<ContactManifold>,
-        _workspace: &mut Option<ContactManifoldsWorkspace>,
+        workspace: &mut Option<ContactManifoldsWorkspace>,
     ) -> Result<(), Unsupported> {
         let Some((key, hf, cyl, pose)) = wheel_pair(pos12, g1, g2, prediction) else {
             return Err(Unsupported);
         };
-        let features = self
+        let got = self
             .prefetched
             .take(&key)
-            .unwrap_or_else(|| grid_features(hf, cyl, &pose, prediction))
-            .ok_or(Unsupported)?;
+            .unwrap_or_else(|| grid_features(hf, cyl, &pose, prediction));
+        let Some(features) = got else {
+            // parry's heightfield contacts index their manifolds through their workspace:
+            // hand it over empty, not with manifolds built here.
+            manifolds.clear();
+            *workspace = None;
+            return Err(Unsupported);
+        };
         let mut m = Manifolds {
             old: std::mem::take(manifolds),
             out: manifolds,
@@ -334,6 +360,7 @@ impl Manifolds<'_> {
             *w = Some(p.data);
         }
         m.points.clear();
+        m.data.user_data = EXACT_CONTACTS;
         let n_wheel = self.pose.rotation.inverse() * -n;
         (m.local_n1, m.local_n2) = if self.flipped {
             (n_wheel, n)
@@ -371,8 +398,9 @@ struct Patch {
     /// Vertices per row and column of the patch.
     size: (usize, usize),
     vertex: [Vector; MAX_SPAN * MAX_SPAN],
-    /// Whether a vertex is close enough to the wheel for its faces and edges to touch it.
-    near: [bool; MAX_SPAN * MAX_SPAN],
+    /// How far each vertex lies beyond the wheel's flat sides or beyond its rim, the larger
+    /// (m; ≤ 0: inside the wheel).
+    beyond: [Real; MAX_SPAN * MAX_SPAN],
 }
 
 impl Patch {
@@ -385,29 +413,35 @@ impl Patch {
         (first as usize, (last - first) as usize + 1)
     }
 
-    /// The patch of `hf` around the box `aabb`, or `None` if it is larger than [`MAX_SPAN`] or
-    /// any of its cells is removed or split the other way.
-    fn around(hf: &HeightField, aabb: &Aabb, wheel: &Wheel, reach: Real) -> Option<Self> {
+    /// An empty patch, to be filled.
+    fn new() -> Self {
+        Patch {
+            origin: (0, 0),
+            size: (0, 0),
+            vertex: [Vector::ZERO; MAX_SPAN * MAX_SPAN],
+            beyond: [0.0; MAX_SPAN * MAX_SPAN],
+        }
+    }
+
+    /// Makes this the patch of `hf` around the box `aabb`; `false` if it would be larger than
+    /// [`MAX_SPAN`] or any of its cells is removed or split the other way.
+    fn fill(&mut self, hf: &HeightField, aabb: &Aabb, wheel: &Wheel) -> bool {
         let (rows, cols) = (hf.nrows() + 1, hf.ncols() + 1);
         let (i0, ni) = Self::span(aabb.mins.z, aabb.maxs.z, rows, hf.scale().z);
         let (j0, nj) = Self::span(aabb.mins.x, aabb.maxs.x, cols, hf.scale().x);
         if ni > MAX_SPAN || nj > MAX_SPAN {
-            return None;
+            return false;
         }
         let statuses = hf.cells_statuses();
         for i in i0..(i0 + ni).min(rows - 1) {
             for j in j0..(j0 + nj).min(cols - 1) {
                 if !statuses[(i, j)].is_empty() {
-                    return None;
+                    return false;
                 }
             }
         }
-        let mut patch = Patch {
-            origin: (i0, j0),
-            size: (ni, nj),
-            vertex: [Vector::ZERO; MAX_SPAN * MAX_SPAN],
-            near: [false; MAX_SPAN * MAX_SPAN],
-        };
+        self.origin = (i0, j0);
+        self.size = (ni, nj);
         let (heights, sy) = (hf.heights(), hf.scale().y);
         for j in 0..nj {
             let x = hf.x_at(j0 + j);
@@ -415,13 +449,18 @@ impl Patch {
                 let v = Vector::new(x, heights[(i0 + i, j0 + j)] * sy, hf.z_at(i0 + i));
                 let q = v - wheel.c;
                 let y = q.dot(wheel.a);
-                let near = y.abs() <= wheel.h + reach
-                    && (q - wheel.a * y).length_squared() <= (wheel.r + reach).powi(2);
-                patch.vertex[i + j * MAX_SPAN] = v;
-                patch.near[i + j * MAX_SPAN] = near;
+                let k = i + j * MAX_SPAN;
+                self.vertex[k] = v;
+                self.beyond[k] = (y.abs() - wheel.h).max((q - wheel.a * y).length() - wheel.r);
             }
         }
-        Some(patch)
+        true
+    }
+
+    /// Whether the vertex with linear index `k` lies within `reach` of the wheel's slab and
+    /// cylinder (close enough for its faces and edges to touch the wheel).
+    fn near(&self, k: usize, reach: Real) -> bool {
+        self.beyond[k] <= reach
     }
 
     /// The vertex at patch indices (i, j), if inside the patch.
@@ -460,14 +499,58 @@ fn grid_features(
         h: cyl.half_height,
     };
     let aabb = cyl.compute_aabb(pose).loosened(prediction);
-    // A face or edge whose corners all lie farther than this from the wheel cannot touch it
-    // within `prediction`: its interior comes at most diagonal²/(4R) closer than its corners.
+    SCRATCH.with(|scratch| {
+        let mut scratch = scratch.borrow_mut();
+        let Scratch { patch, reached } = &mut **scratch;
+        if !patch.fill(hf, &aabb, &wheel) {
+            return None;
+        }
+        let (ni, nj) = patch.size;
+        for j in 0..nj {
+            reached[j * MAX_SPAN..j * MAX_SPAN + ni].fill(Real::INFINITY);
+        }
+        patch_features(hf, patch, reached, &wheel, prediction)
+    })
+}
+
+/// A wheel's patch and, per patch vertex, the deepest contact found at a feature it is a
+/// corner of: kept per thread, so finding contacts neither allocates nor copies them.
+struct Scratch {
+    patch: Patch,
+    reached: [Real; MAX_SPAN * MAX_SPAN],
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Box<Scratch>> = std::cell::RefCell::new(Box::new(Scratch {
+        patch: Patch::new(),
+        reached: [Real::INFINITY; MAX_SPAN * MAX_SPAN],
+    }));
+}
+
+/// [`grid_features`] on the filled patch `g` (`reached`: ∞ over it).
+fn patch_features(
+    hf: &HeightField,
+    g: &Patch,
+    reached: &mut [Real; MAX_SPAN * MAX_SPAN],
+    wheel: &Wheel,
+    prediction: Real,
+) -> Option<Vec<Feature>> {
     let (dx, dz) = (hf.cell_width(), hf.cell_height());
-    let reach = prediction + (dx * dx + dz * dz) / (4.0 * wheel.r);
-    let g = Patch::around(hf, &aabb, &wheel, reach)?;
     let rows = hf.nrows() + 1;
     let mut out = Vec::with_capacity(8);
-    let mut emit = |subshape, n, touches, count| {
+    // Vertices inside the wheel, and how deep.
+    let mut inside = [(0.0, 0usize); DEEP_VERTICES];
+    let mut n_inside = 0;
+    let mut deep_edges = [(0.0, Vector::ZERO, Vector::ZERO, [0usize; 2]); DEEP_EDGES];
+    let mut n_deep = 0;
+    let mut emit = |subshape, n, touches: [Touch; 2], count: usize, corners: &[usize]| {
+        let depth = touches[..count]
+            .iter()
+            .map(|t| t.dist)
+            .fold(Real::INFINITY, Real::min);
+        for &c in corners {
+            reached[c] = reached[c].min(depth);
+        }
         out.push(Feature {
             subshape,
             n,
@@ -481,31 +564,31 @@ fn grid_features(
     for j in 0..nj - 1 {
         for i in 0..ni - 1 {
             let k = i as usize + j as usize * MAX_SPAN;
-            let (n00, n10, n01, n11) = (
-                g.near[k],
-                g.near[k + 1],
-                g.near[k + MAX_SPAN],
-                g.near[k + MAX_SPAN + 1],
-            );
+            let (k10, k01, k11) = (k + 1, k + MAX_SPAN, k + MAX_SPAN + 1);
+            let (lo, hi) = [k10, k01, k11]
+                .into_iter()
+                .fold((g.vertex[k].y, g.vertex[k].y), |(lo, hi), c| {
+                    (lo.min(g.vertex[c].y), hi.max(g.vertex[c].y))
+                });
+            // A face or edge of this cell whose corners all lie farther than this from the
+            // wheel cannot touch it within `prediction`: its interior comes at most
+            // diagonal²/(4R) closer than its corners (the cell's diagonal with its height).
+            let reach = prediction + (dx * dx + dz * dz + (hi - lo).powi(2)) / (4.0 * wheel.r);
+            let [n00, n10, n01, n11] = [k, k10, k01, k11].map(|c| g.near(c, reach));
             if !(n00 || n10 || n01 || n11) {
                 continue; // Nothing of this cell or of the edges from (i, j) can touch.
             }
-            let p00 = g.vertex[k];
+            let [p00, p10, p01, p11] = [k, k10, k01, k11].map(|c| g.vertex[c]);
             let vid = g.id(i, j, rows);
             // The two triangles of cell (i, j).
-            if let (Some(p10), Some(p01), Some(p11)) =
-                (g.at(i + 1, j), g.at(i, j + 1), g.at(i + 1, j + 1))
-            {
-                let tris = [
-                    ([p00, p10, p01], n00 || n10 || n01),
-                    ([p10, p11, p01], n10 || n11 || n01),
-                ];
-                for (k, (tri, near)) in tris.into_iter().enumerate() {
-                    if let Some((n, t, count)) =
-                        near.then(|| wheel.on_face(tri, prediction)).flatten()
-                    {
-                        emit(2 * vid + k as u32, n, t, count);
-                    }
+            let tris = [
+                ([p00, p10, p01], [k, k10, k01], n00 || n10 || n01),
+                ([p10, p11, p01], [k10, k11, k01], n10 || n11 || n01),
+            ];
+            for (t_k, (tri, corners, near)) in tris.into_iter().enumerate() {
+                if let Some((n, t, count)) = near.then(|| wheel.on_face(tri, prediction)).flatten()
+                {
+                    emit(2 * vid + t_k as u32, n, t, count, &corners);
                 }
             }
             // Convex edges from (i, j): along rows, along columns, and the cell's diagonal; each
@@ -516,30 +599,37 @@ fn grid_features(
                     Some(p00),
                     g.at(i + 1, j),
                     [g.at(i, j + 1), g.at(i + 1, j - 1)],
+                    [k, k + 1],
                 ),
                 (
                     n00 || n01,
                     Some(p00),
                     g.at(i, j + 1),
                     [g.at(i + 1, j), g.at(i - 1, j + 1)],
+                    [k, k + MAX_SPAN],
                 ),
                 (
                     n10 || n01,
                     g.at(i + 1, j),
                     g.at(i, j + 1),
                     [Some(p00), g.at(i + 1, j + 1)],
+                    [k + 1, k + MAX_SPAN],
                 ),
             ];
-            for (kind, (near, a, b, far)) in edges.into_iter().enumerate() {
-                let Some((n, t, count)) = a
-                    .zip(b)
-                    .filter(|_| near)
-                    .and_then(|(a, b)| wheel.on_edge(a, b, prediction))
-                else {
+            for (kind, (near, a, b, far, ends)) in edges.into_iter().enumerate() {
+                let Some((a, b)) = a.zip(b).filter(|_| near) else {
+                    continue;
+                };
+                let bound = wheel.edge_depth_bound(a, b);
+                if bound > UNCOVERED_DEPTH_M {
+                    deep_edges[n_deep.min(DEEP_EDGES - 1)] = (bound, a, b, ends);
+                    n_deep += 1;
+                }
+                let Some((n, t, count)) = wheel.on_edge(a, b, prediction) else {
                     continue;
                 };
                 if strict_summit(t[0].ground, n, far) {
-                    emit(EDGE_TAG | (3 * vid + kind as u32), n, t, count);
+                    emit(EDGE_TAG | (3 * vid + kind as u32), n, t, count, &ends);
                 }
             }
             // The vertex itself, if it is a strict summit towards the wheel.
@@ -547,12 +637,32 @@ fn grid_features(
                 let around = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, -1), (-1, 1)]
                     .map(|(di, dj)| g.at(i + di, j + dj));
                 if strict_summit(p00, n, around) {
-                    emit(VERTEX_TAG | vid, n, [t; 2], 1);
+                    emit(VERTEX_TAG | vid, n, [t; 2], 1, &[k]);
+                }
+                if t.dist < -UNCOVERED_DEPTH_M {
+                    inside[n_inside.min(DEEP_VERTICES - 1)] = (t.dist, k);
+                    n_inside += 1;
                 }
             }
         }
     }
-    Some(out)
+    // A vertex inside the wheel that no contact at its faces, edges or itself reaches (a step's
+    // corner beside a bump, the flat side against a wall): the faces, edges and summits above
+    // do not cover it, so this wheel is left to parry for this step.
+    let uncovered = n_deep > DEEP_EDGES
+        || n_inside > DEEP_VERTICES
+        || inside[..n_inside]
+            .iter()
+            .any(|&(d, k)| reached[k] > d + UNCOVERED_DEPTH_M)
+        || deep_edges[..n_deep].iter().any(|&(bound, a, b, [e0, e1])| {
+            // Reached as deep as the edge can reach: covered without finding its depth.
+            let r = reached[e0].min(reached[e1]);
+            r > -bound + UNCOVERED_DEPTH_M && {
+                let depth = wheel.edge_depth(a, b);
+                depth > UNCOVERED_DEPTH_M && r > -depth + UNCOVERED_DEPTH_M
+            }
+        });
+    (!uncovered).then_some(out)
 }
 
 /// The touches among `first` and `second` that lie within `prediction`, in that order, and their
@@ -697,6 +807,66 @@ impl Wheel {
             (n, a, None)
         };
         within(prediction, first, second).map(|(t, count)| (n, t, count))
+    }
+
+    /// An upper bound on how deep the segment `q0`–`q1` reaches inside the wheel: how much closer
+    /// than the radius its part between the flat sides' planes comes to the axle line.
+    fn edge_depth_bound(&self, q0: Vector, q1: Vector) -> Real {
+        let d = q1 - q0;
+        let w = q0 - self.c;
+        let (y0, dy) = (w.dot(self.a), d.dot(self.a));
+        let (mut lo, mut hi): (Real, Real) = (0.0, 1.0);
+        if dy.abs() < 1e-9 {
+            if y0.abs() > self.h {
+                return -1.0;
+            }
+        } else {
+            let (s0, s1) = ((-self.h - y0) / dy, (self.h - y0) / dy);
+            lo = lo.max(s0.min(s1));
+            hi = hi.min(s0.max(s1));
+            if lo > hi {
+                return -1.0;
+            }
+        }
+        let (wp, dp) = (w - self.a * y0, d - self.a * dy);
+        let dd = dp.length_squared();
+        let s = if dd > 1e-12 {
+            (-wp.dot(dp) / dd).clamp(lo, hi)
+        } else {
+            lo
+        };
+        self.r - (wp + dp * s).length()
+    }
+
+    /// How deep the segment `q0`–`q1` reaches inside the wheel at its deepest point (depth: the
+    /// shorter way out, through the rim or a flat side; negative if it stays outside). The depth
+    /// is concave along a segment, so a golden-section search finds its maximum (to 1e-4 of
+    /// the segment).
+    fn edge_depth(&self, q0: Vector, q1: Vector) -> Real {
+        const INV_PHI: Real = 0.618_034;
+        let d = q1 - q0;
+        let depth = |s: Real| {
+            let q = q0 + d * s - self.c;
+            let y = q.dot(self.a);
+            (self.r - (q - self.a * y).length()).min(self.h - y.abs())
+        };
+        let (mut lo, mut hi): (Real, Real) = (0.0, 1.0);
+        let (mut m1, mut m2) = (hi - INV_PHI * (hi - lo), lo + INV_PHI * (hi - lo));
+        let (mut f1, mut f2) = (depth(m1), depth(m2));
+        for _ in 0..18 {
+            if f1 < f2 {
+                lo = m1;
+                (m1, f1) = (m2, f2);
+                m2 = lo + INV_PHI * (hi - lo);
+                f2 = depth(m2);
+            } else {
+                hi = m2;
+                (m2, f2) = (m1, f1);
+                m1 = hi - INV_PHI * (hi - lo);
+                f1 = depth(m1);
+            }
+        }
+        f1.max(f2).max(depth(0.0)).max(depth(1.0))
     }
 
     /// The contact of a ground point with the wheel within `prediction`: the normal from the
@@ -882,5 +1052,91 @@ mod tests {
         );
         assert!((n + corner.normalize()).length() < 1e-5);
         assert!(w.on_point(corner * 1.1, 0.005).is_none());
+    }
+}
+
+#[cfg(test)]
+mod completeness {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rapier3d::parry::shape::Triangle;
+
+    /// How deep the triangles of `hf` under the wheel reach inside it, at their deepest point,
+    /// found by sampling each triangle finely (the reference the analytic contacts must reach).
+    fn sampled_depth(hf: &HeightField, cyl: &Cylinder, pose: &Pose, n: usize) -> Real {
+        let a = (pose.rotation * Vector::Y).normalize();
+        let aabb = cyl.compute_aabb(pose);
+        let mut deepest = Real::NEG_INFINITY;
+        hf.map_elements_in_local_aabb(&aabb, &mut |_, tri: &Triangle| {
+            for i in 0..=n {
+                for j in 0..=(n - i) {
+                    let (u, v) = (i as Real / n as Real, j as Real / n as Real);
+                    let q = tri.a + (tri.b - tri.a) * u + (tri.c - tri.a) * v - pose.translation;
+                    let y = q.dot(a);
+                    let depth = (cyl.radius - (q - a * y).length()).min(cyl.half_height - y.abs());
+                    deepest = deepest.max(depth);
+                }
+            }
+        });
+        deepest
+    }
+
+    #[test]
+    fn every_penetration_of_a_type_2_grid_is_reached_or_left_to_parry() {
+        let mut t = rover_config::LaunchConfig::default().terrain;
+        t.kind = rover_config::TerrainKind::Type2;
+        let terrain = crate::terrain::Terrain::from_config(&t).unwrap();
+        let col = terrain.collider().build();
+        let hf = col.shape().as_heightfield().unwrap();
+        let cyl = Cylinder::new(0.025, 0.075);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let (mut checked, mut left) = (0, 0);
+        while checked < 300 {
+            let (x, z) = (rng.random_range(-2.0..2.0), rng.random_range(-0.8..0.8));
+            let yaw: Real = rng.random_range(0.0..std::f32::consts::TAU);
+            let camber: Real = rng.random_range(-0.35..0.35);
+            let axle = Vector::new(
+                yaw.cos() * camber.cos(),
+                camber.sin(),
+                yaw.sin() * camber.cos(),
+            );
+            let rot = rapier3d::glamx::Quat::from_rotation_arc(Vector::Y, axle);
+            // Lower the wheel onto the ground from above until it touches, then a little more.
+            let mut pose = Pose::from_parts(Vector::new(x, 1.0, z), rot);
+            let sink: Real = rng.random_range(0.0003..0.004);
+            let (mut lo, mut hi) = (-0.5, 0.6);
+            for _ in 0..24 {
+                pose.translation.y = 0.5 * (lo + hi);
+                if sampled_depth(hf, &cyl, &pose, 8) > sink {
+                    lo = pose.translation.y;
+                } else {
+                    hi = pose.translation.y;
+                }
+            }
+            pose.translation.y = hi;
+            let truth = sampled_depth(hf, &cyl, &pose, 40);
+            if truth.is_nan() || truth <= 0.0 {
+                continue;
+            }
+            checked += 1;
+            match grid_features(hf, &cyl, &pose, 0.005) {
+                None => left += 1,
+                Some(f) => {
+                    let ours = f
+                        .iter()
+                        .flat_map(|f| f.touches[..f.count].iter().map(|t| -t.dist))
+                        .fold(Real::NEG_INFINITY, Real::max);
+                    assert!(
+                        ours >= truth - 5e-4,
+                        "penetration {truth} m at {pose:?}, deepest contact {ours} m: {f:?}"
+                    );
+                }
+            }
+        }
+        assert!(
+            left < checked / 4,
+            "{left} of {checked} poses left to parry"
+        );
+        eprintln!("{left} of {checked} left to parry");
     }
 }
