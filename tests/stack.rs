@@ -237,9 +237,14 @@ fn processes_run_on_the_cores_their_launch_entry_names() {
     let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
     let mut run = Run::new("cpus");
     run.spawn(&sets);
+    let want = |name: &str| if name == "simulator" { physics } else { chain }.to_string();
     let start = Instant::now();
-    let mut seen = std::collections::BTreeMap::new();
-    while seen.len() < 7 && start.elapsed() < Duration::from_secs(20) {
+    let mut seen: std::collections::BTreeMap<String, String> = std::collections::BTreeMap::new();
+    // A process pins itself first thing after it starts: read until every one shows its cores
+    // (or the time is up), not just once, which can fall before a process has pinned itself.
+    while !(seen.len() == 7 && seen.iter().all(|(n, c)| *c == want(n)))
+        && start.elapsed() < Duration::from_secs(20)
+    {
         if let Some(pids) = run.pids().and_then(|p| p.as_object().cloned()) {
             for (name, pid) in pids {
                 if let Some(c) = pid.as_u64().and_then(cpus_of) {
@@ -253,8 +258,7 @@ fn processes_run_on_the_cores_their_launch_entry_names() {
     assert!(ok, "{err}");
     assert_eq!(seen.len(), 7, "{seen:?}");
     for (name, c) in &seen {
-        let want = if name == "simulator" { physics } else { chain };
-        assert_eq!(c, &want.to_string(), "{name} runs on {c}");
+        assert_eq!(c, &want(name), "{name} runs on {c}");
     }
     assert_clean(&run);
 }
