@@ -2,9 +2,10 @@
 //!
 //! iceoryx2's default inter-process event sends a datagram over a unix socket per wake-up; its
 //! semaphore event polls when given a timeout. A futex word is a counter of pending wake-ups: the
-//! notifier increments it and wakes one sleeper, the listener sleeps in the kernel until the word
-//! is non-zero or its timeout passes. One hop of the stack: 9.4 µs, against 12.6 µs through the
-//! socket (`examples/pingpong`, docs/PERFORMANCE.md).
+//! notifier increments it and, if the listener is asleep, wakes it; the listener sleeps in the
+//! kernel until the word is non-zero or its timeout passes. One hop of the stack: 9.4 µs, against
+//! 12.6 µs through the socket (`examples/pingpong`, docs/PERFORMANCE.md). A listener that is
+//! not asleep costs its notifiers no system call.
 
 use core::fmt::Debug;
 use core::marker::PhantomData;
@@ -24,14 +25,16 @@ use iceoryx2_cal::event::{
 use iceoryx2_cal::named_concept::{NamedConceptPathHintRemoveError, NamedConceptRemoveError};
 use std::time::Instant;
 
-/// The futex word, in the event's shared memory: wake-ups not yet taken by the listener.
+/// The futex word, in the event's shared memory: wake-ups not yet taken by the listener, and
+/// whether the listener is (about to be) asleep on it.
 #[derive(Debug)]
 #[repr(C)]
 pub struct FutexMgmt {
     pending: AtomicU32,
+    asleep: AtomicU32,
 }
 
-// SAFETY: a plain atomic integer, valid at any address in any process.
+// SAFETY: plain atomic integers, valid at any address in any process.
 unsafe impl ZeroCopySend for FutexMgmt {}
 
 /// `futex(2)` on a word shared between processes (not `FUTEX_PRIVATE_FLAG`).
@@ -51,7 +54,7 @@ fn futex(
 /// the listener) and the listener's waiter (sleeps in the kernel until the word is non-zero).
 #[derive(Debug)]
 pub struct FutexEnd<E, S> {
-    pending: NonNull<AtomicU32>,
+    mgmt: NonNull<FutexMgmt>,
     _data: PhantomData<fn() -> (E, S)>,
 }
 
@@ -73,13 +76,16 @@ impl<E: EventState, S: DynamicStorage<State<E, FutexMgmt>>> HandlerInterface<E, 
         _config: &Configuration,
         mgmt: &FutexMgmt,
     ) -> Result<Self, NotifierOpenError> {
-        Ok(Self::at(&mgmt.pending))
+        Ok(Self::at(mgmt))
     }
 
     fn notify(&self) -> Result<(), NotifierNotifyError> {
-        let word = self.word();
-        word.fetch_add(1, Ordering::Release);
-        if futex(word, libc::FUTEX_WAKE, 1, None) < 0 {
+        let m = self.mgmt();
+        // Sequentially consistent with the listener's `asleep` store and `pending` load: either
+        // it sees this increment before it sleeps, or this load sees it asleep.
+        m.pending.fetch_add(1, Ordering::SeqCst);
+        if m.asleep.load(Ordering::SeqCst) != 0 && futex(&m.pending, libc::FUTEX_WAKE, 1, None) < 0
+        {
             return Err(NotifierNotifyError::InternalFailure);
         }
         Ok(())
@@ -87,21 +93,21 @@ impl<E: EventState, S: DynamicStorage<State<E, FutexMgmt>>> HandlerInterface<E, 
 }
 
 impl<E, S> FutexEnd<E, S> {
-    fn at(word: &AtomicU32) -> Self {
+    fn at(mgmt: &FutexMgmt) -> Self {
         Self {
-            pending: NonNull::from(word),
+            mgmt: NonNull::from(mgmt),
             _data: PhantomData,
         }
     }
 
-    fn word(&self) -> &AtomicU32 {
-        // SAFETY: see the Send impl: the word outlives this end.
-        unsafe { self.pending.as_ref() }
+    fn mgmt(&self) -> &FutexMgmt {
+        // SAFETY: see the Send impl: the words outlive this end.
+        unsafe { self.mgmt.as_ref() }
     }
 
     /// Takes every pending wake-up; whether there was one.
     fn take(&self) -> bool {
-        self.word().swap(0, Ordering::Acquire) > 0
+        self.mgmt().pending.swap(0, Ordering::Acquire) > 0
     }
 
     /// Sleeps until a wake-up is pending (true) or `deadline` passes (false; `None`: no
@@ -124,7 +130,15 @@ impl<E, S> FutexEnd<E, S> {
                     })
                 }
             };
-            if futex(self.word(), libc::FUTEX_WAIT, 0, left.as_ref()) < 0 {
+            let m = self.mgmt();
+            m.asleep.store(1, Ordering::SeqCst);
+            let slept = if m.pending.load(Ordering::SeqCst) == 0 {
+                futex(&m.pending, libc::FUTEX_WAIT, 0, left.as_ref())
+            } else {
+                0
+            };
+            m.asleep.store(0, Ordering::Relaxed);
+            if slept < 0 {
                 match std::io::Error::last_os_error().raw_os_error() {
                     // The word was already non-zero, or the timeout passed: look again.
                     Some(libc::EAGAIN | libc::ETIMEDOUT) => {}
@@ -159,8 +173,9 @@ impl<E: EventState, S: DynamicStorage<State<E, FutexMgmt>>> WaiterInterface<E, F
     ) -> Result<Self, ListenerCreateError> {
         let mgmt = mgmt.write(FutexMgmt {
             pending: AtomicU32::new(0),
+            asleep: AtomicU32::new(0),
         });
-        Ok(Self::at(&mgmt.pending))
+        Ok(Self::at(mgmt))
     }
 
     fn try_wait(&self) -> Result<(), ListenerWaitError> {
@@ -197,7 +212,11 @@ mod tests {
     type Handle = FutexEnd<RelocatableCountingBitSet, S>;
 
     fn pair(mgmt: &mut MaybeUninit<FutexMgmt>) -> (Waiter, Handle) {
-        let name = FileName::new(b"futex_test").unwrap();
+        pair_named(mgmt, b"futex_test")
+    }
+
+    fn pair_named(mgmt: &mut MaybeUninit<FutexMgmt>, name: &[u8]) -> (Waiter, Handle) {
+        let name = FileName::new(name).unwrap();
         let config = Configuration {
             suffix: FileName::new(b".e").unwrap(),
             prefix: FileName::new(b"t_").unwrap(),
@@ -228,6 +247,29 @@ mod tests {
         });
         // Taken: the next wait runs to its deadline.
         assert!(!waiter.sleep_until(Some(Instant::now())).unwrap());
+    }
+
+    #[test]
+    fn listeners_ping_ponging_through_two_events_lose_no_wake_up() {
+        // Ping-pong through two events: a lost wake-up would leave one side waiting for its
+        // 10 s deadline, which `sleep_until` reports as `false`.
+        let (mut m1, mut m2) = (MaybeUninit::uninit(), MaybeUninit::uninit());
+        let (w1, h1) = pair_named(&mut m1, b"futex_ping");
+        let (w2, h2) = pair_named(&mut m2, b"futex_pong");
+        const ROUNDS: usize = 20_000;
+        let deadline = || Some(Instant::now() + Duration::from_secs(10));
+        std::thread::scope(|s| {
+            s.spawn(|| {
+                for _ in 0..ROUNDS {
+                    assert!(w1.sleep_until(deadline()).unwrap(), "ping lost");
+                    h2.notify().unwrap();
+                }
+            });
+            for _ in 0..ROUNDS {
+                h1.notify().unwrap();
+                assert!(w2.sleep_until(deadline()).unwrap(), "pong lost");
+            }
+        });
     }
 
     #[test]
