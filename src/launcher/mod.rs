@@ -21,6 +21,13 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use supervisor::{Event, Supervisor};
 
+/// How often the launcher looks at its children and the run's progress. It reads the topics it
+/// watches without being woken by them: a wake-up of its own every control tick took CPU from
+/// the control chain (2–3% of a lockstep run).
+const SUPERVISE_PERIOD: Duration = Duration::from_millis(10);
+/// Samples the launcher's watch keeps per topic; it reads only the latest.
+const WATCH_BUFFER: usize = 2;
+
 /// `rover launch [FILE] [--set k=v]... [--summary-json PATH]`
 #[derive(clap::Args, Debug)]
 pub struct LaunchCmd {
@@ -140,9 +147,9 @@ pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
     rover_runtime::install_termination_handler();
     let rt = Runtime::new(prefix, "launcher")?;
     let mut watch = Watch {
-        truth: rt.input(&SIM_TRUTH)?,
-        motors: rt.input(&HW_MOTORS)?,
-        sensors: rt.input(&SENSORS)?,
+        truth: rt.reader(&SIM_TRUTH, WATCH_BUFFER)?,
+        motors: rt.reader(&HW_MOTORS, WATCH_BUFFER)?,
+        sensors: rt.reader(&SENSORS, WATCH_BUFFER)?,
     };
 
     let entries: Vec<_> = cfg
@@ -231,7 +238,7 @@ fn supervise(
         if terminating() {
             return Ok(("interrupted".into(), false));
         }
-        watch.truth.wait(Duration::from_millis(50))?;
+        std::thread::sleep(SUPERVISE_PERIOD);
         let truth = watch.truth.latest()?;
         let motors = watch.motors.latest()?;
         let _ = watch.sensors.latest()?;

@@ -51,7 +51,7 @@ where
     T: rover_runtime::Payload + Serialize + schemars::JsonSchema + HasHeader,
 {
     let channel = rec.add_topic::<T>(topic.name)?;
-    let input = rt.input_buffered::<T>(topic, BUFFER)?;
+    let input = rt.reader::<T>(topic, BUFFER)?;
     Ok(Box::new(Tap {
         input,
         channel,

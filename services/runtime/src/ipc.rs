@@ -160,6 +160,25 @@ impl Runtime {
         topic: &Topic,
         buffer: usize,
     ) -> Result<Input<T>, RuntimeError> {
+        self.subscribe(topic, buffer, true)
+    }
+
+    /// An input read when its owner chooses, without a wake-up: publishers do not notify it
+    /// (the recorder's taps, the launcher's watch). [`Input::wait`] on it is an error.
+    pub fn reader<T: Payload>(
+        &self,
+        topic: &Topic,
+        buffer: usize,
+    ) -> Result<Input<T>, RuntimeError> {
+        self.subscribe(topic, buffer, false)
+    }
+
+    fn subscribe<T: Payload>(
+        &self,
+        topic: &Topic,
+        buffer: usize,
+        woken: bool,
+    ) -> Result<Input<T>, RuntimeError> {
         let (full, factory) = self.pubsub::<T>(topic)?;
         let port_err = |port, e: String| RuntimeError::Port {
             port,
@@ -171,11 +190,16 @@ impl Runtime {
             .buffer_size(buffer.min(MAX_BUFFER))
             .create()
             .map_err(|e| port_err("subscriber", format!("{e:?}")))?;
-        let listener = self
-            .event(&full)?
-            .listener_builder()
-            .create()
-            .map_err(|e| port_err("listener", format!("{e:?}")))?;
+        let listener = if woken {
+            let l = self
+                .event(&full)?
+                .listener_builder()
+                .create()
+                .map_err(|e| port_err("listener", format!("{e:?}")))?;
+            Some(l)
+        } else {
+            None
+        };
         Ok(Input {
             service: full,
             subscriber,
@@ -268,11 +292,11 @@ impl Runtime {
     }
 }
 
-/// A subscribed topic with its wake-up listener.
+/// A subscribed topic with its wake-up listener (none for a [`Runtime::reader`]).
 pub struct Input<T: Payload> {
     service: String,
     subscriber: Subscriber<StackService, T, ()>,
-    listener: Listener<StackService>,
+    listener: Option<Listener<StackService>>,
     latest: Option<T>,
 }
 
@@ -327,7 +351,14 @@ impl<T: Payload> Input<T> {
         if self.has_samples()? {
             return Ok(Wake::Input);
         }
-        let r = self.listener.timed_wait(|_| {}, timeout);
+        let Some(listener) = &self.listener else {
+            return Err(RuntimeError::Port {
+                port: "listener",
+                service: self.service.clone(),
+                message: "a reader has no wake-up to wait for".into(),
+            });
+        };
+        let r = listener.timed_wait(|_| {}, timeout);
         if terminating() {
             return Ok(Wake::Terminate);
         }
@@ -339,7 +370,7 @@ impl<T: Payload> Input<T> {
             });
         }
         // Drain any further wake-ups so the next wait blocks until a new event.
-        let _ = self.listener.try_wait(|_| {});
+        let _ = listener.try_wait(|_| {});
         Ok(if self.has_samples()? {
             Wake::Input
         } else {
