@@ -84,13 +84,17 @@
 //!   their vertices; 3D terrains are heightfields. `FIX_INTERNAL_EDGES` on meshes/heightfields.
 //! - **Wheel–heightfield contacts** ([`wheel_ground`]): analytic rim–face, rim–edge and
 //!   rim–vertex contacts in place of parry's GJK against every triangle under a wheel (4.5×
-//!   faster on type 2; same validation errors and tactile accuracy). The simulator process finds
-//!   the next step's while it waits for the motor command ([`Simulator::prefetch_contacts`]).
+//!   faster on type 2; same validation errors and tactile accuracy). A wheel whose grid corners
+//!   or edges cut into it where none of these contacts reaches (a step's corner in the rim's
+//!   edge, a wall against a flat side) gets parry's contacts for that step (~2% of type-2 wheel
+//!   steps). The simulator process finds the next step's contacts while it waits for the motor
+//!   command ([`Simulator::prefetch_contacts`]).
 //! - **Exact wheel contacts** ([`contact::WheelContactHook`]): parry's cylinder–triangle contacts
 //!   come from GJK on the curved rim, whose points are off by up to ~0.5° of arc; as solver lever
 //!   arms they give a resting wheel a spurious torque comparable to its rolling resistance (the
-//!   rover creeps). On meshes, half-spaces and boxes the hook rebuilds each face contact from the
-//!   rim geometry and the exact face plane; edge contacts (step corners) keep parry's points.
+//!   rover creeps). On meshes, half-spaces, boxes and grid steps left to parry the hook rebuilds
+//!   each face contact from the rim geometry and the exact face plane; edge contacts (step
+//!   corners) keep parry's points.
 //! - **Contacts**: Coulomb friction model (one friction cone per point, so per-point friction
 //!   impulses are exact), friction also in the solver's bias pass (without it, joint position
 //!   corrections drag friction-locked wheels and leave a braked rover at rest with lateral wheel
@@ -103,7 +107,7 @@
 //! - Only the wheels and the body box collide, and only with the terrain.
 //! - **Costs** (this 2-core machine, default config, varying with the machine's load): ≈ 250–320
 //!   µs per control tick on flat and type-1 ground (30–40× real time for the simulator alone),
-//!   ≈ 460 µs on type 2 at 2 cm spacing with [`wheel_ground`] (22×). See [`perf`] and
+//!   ≈ 440–460 µs on type 2 at 2 cm spacing with [`wheel_ground`] (22×). See [`perf`] and
 //!   `docs/PERFORMANCE.md`.
 //!
 //! # Tactile estimator
