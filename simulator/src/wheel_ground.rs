@@ -749,6 +749,18 @@ impl Wheel {
         within(prediction, touch(lo), second).map(|(t, count)| (n, t, count))
     }
 
+    /// The part s ∈ [lo, hi] ⊆ [0, 1] of a segment between the flat sides' planes, from its
+    /// start's axial coordinate `y0` and its axial extent `dy` (|y0 + s·dy| ≤ h); `None` if no
+    /// part is.
+    fn tread_span(&self, y0: Real, dy: Real) -> Option<(Real, Real)> {
+        if dy.abs() < 1e-9 {
+            return (y0.abs() <= self.h).then_some((0.0, 1.0));
+        }
+        let (s0, s1) = ((-self.h - y0) / dy, (self.h - y0) / dy);
+        let (lo, hi) = (s0.min(s1).max(0.0), s0.max(s1).min(1.0));
+        (lo <= hi).then_some((lo, hi))
+    }
+
     /// Contacts of the ground edge `q0`–`q1` with the rim within `prediction`: the normal from the
     /// edge towards the axle and the edge's closest point to the axle (both ends of the part
     /// under the tread for an edge along the axle). `None` when the closest point is an end of
@@ -762,20 +774,7 @@ impl Wheel {
         let d = q1 - q0;
         let w0 = q0 - self.c;
         let (y0, dy) = (w0.dot(self.a), d.dot(self.a));
-        // Part of the edge within the tread: |y0 + s·dy| ≤ h.
-        let (mut lo, mut hi): (Real, Real) = (0.0, 1.0);
-        if dy.abs() < 1e-9 {
-            if y0.abs() > self.h {
-                return None;
-            }
-        } else {
-            let (s0, s1) = ((-self.h - y0) / dy, (self.h - y0) / dy);
-            lo = lo.max(s0.min(s1));
-            hi = hi.min(s0.max(s1));
-            if lo > hi {
-                return None;
-            }
-        }
+        let (lo, hi) = self.tread_span(y0, dy)?;
         let d_perp = d - self.a * dy;
         let w_perp = w0 - self.a * y0;
         let dd = d_perp.length_squared();
@@ -815,19 +814,9 @@ impl Wheel {
         let d = q1 - q0;
         let w = q0 - self.c;
         let (y0, dy) = (w.dot(self.a), d.dot(self.a));
-        let (mut lo, mut hi): (Real, Real) = (0.0, 1.0);
-        if dy.abs() < 1e-9 {
-            if y0.abs() > self.h {
-                return -1.0;
-            }
-        } else {
-            let (s0, s1) = ((-self.h - y0) / dy, (self.h - y0) / dy);
-            lo = lo.max(s0.min(s1));
-            hi = hi.min(s0.max(s1));
-            if lo > hi {
-                return -1.0;
-            }
-        }
+        let Some((lo, hi)) = self.tread_span(y0, dy) else {
+            return -1.0;
+        };
         let (wp, dp) = (w - self.a * y0, d - self.a * dy);
         let dd = dp.length_squared();
         let s = if dd > 1e-12 {
