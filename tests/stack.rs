@@ -291,6 +291,86 @@ fn rover_holds_still_on_a_ten_degree_slope() {
     assert_clean(&run);
 }
 
+/// Waits until the run's simulator has published tick `tick` (its own ground truth).
+fn wait_for_tick(run: &Run, tick: u64, start: Instant) {
+    let rt = rover_runtime::Runtime::new(&run.prefix, "tick-watch").expect("watch node");
+    let mut truth = rt
+        .reader::<shm_types::SimTruth>(&shm_types::SIM_TRUTH, 2)
+        .expect("watch sim/truth");
+    loop {
+        assert!(start.elapsed() < LIMIT, "the run never reached tick {tick}");
+        if truth
+            .latest()
+            .expect("read sim/truth")
+            .is_some_and(|t| t.header.tick >= tick)
+        {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// The pid of a process of the run, once the launcher has written it.
+fn pid_of(run: &Run, name: &str, start: Instant) -> u64 {
+    loop {
+        if let Some(p) = run.pids().and_then(|p| p[name].as_u64()) {
+            return p;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "no pids.json");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn killed_optimiser_leaves_the_controller_commanding_degraded_until_it_is_back() {
+    let mut run = Run::new("kill_opt");
+    // Without the optimiser's answer the controller waits one lockstep timeout, then commands
+    // equal torque distribution: within the driver's 2 T and the simulator's 4 T.
+    run.spawn(&["stack.distance_m=2.0", "stack.lockstep_timeout_ms=20"]);
+    let start = Instant::now();
+    let pid = pid_of(&run, "optimiser", start);
+    wait_for_tick(&run, 300, start);
+    // SAFETY: the optimiser of this test's own run.
+    unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+    let (ok, out, err) = run.wait(LIMIT);
+    assert!(ok, "run did not finish after the kill\n{out}\n{err}");
+    let s = run.summary();
+    assert_eq!(s["restarts_by_process"]["optimiser"], 1, "{s}");
+    assert_eq!(s["missed_commands"], 0, "{s}");
+
+    let trace = recorder::read_trace(&run.mcap()).expect("MCAP stays readable");
+    let cmd_ticks = trace.ticks("rover/wheel_cmd");
+    assert!(
+        cmd_ticks.windows(2).all(|w| w[1] == w[0] + 1),
+        "a tick without a command"
+    );
+    let cmds = trace.messages("rover/wheel_cmd");
+    let degraded = cmds
+        .iter()
+        .filter(|m| m.value["status"] != "Normal")
+        .count();
+    assert!(
+        degraded >= 2,
+        "{degraded} degraded commands during the outage"
+    );
+    let torque_ticks = trace.ticks("rover/torques");
+    assert!(
+        torque_ticks.windows(2).any(|w| w[1] > w[0] + 1),
+        "the kill left no gap in the optimiser's answers"
+    );
+    assert!(
+        cmds.last().is_some_and(|m| m.value["status"] == "Normal"),
+        "back to optimal torques once the optimiser was"
+    );
+    let safe = trace
+        .messages("rover/hw/motors")
+        .iter()
+        .filter(|m| m.value["state"].as_str().unwrap_or("").starts_with("Safe"))
+        .count();
+    assert_eq!(safe, 0, "the driver went to its safe state");
+    assert_clean(&run);
+}
+
 #[test]
 fn killed_controller_is_replaced_while_the_driver_holds_the_safe_state() {
     let mut run = Run::new("kill");
