@@ -291,7 +291,8 @@ fn rover_holds_still_on_a_ten_degree_slope() {
     assert_clean(&run);
 }
 
-/// Waits until the run's simulator has published tick `tick` (its own ground truth).
+/// Waits until the run's simulator has published tick `tick` (read from the run's own ground
+/// truth).
 fn wait_for_tick(run: &Run, tick: u64, start: Instant) {
     let rt = rover_runtime::Runtime::new(&run.prefix, "tick-watch").expect("watch node");
     let mut truth = rt
@@ -378,31 +379,10 @@ fn killed_controller_is_replaced_while_the_driver_holds_the_safe_state() {
     // the driver's wait, so the restart (≥ 100 ms backoff) spans several ticks.
     run.spawn(&["stack.distance_m=2.0", "stack.lockstep_timeout_ms=20"]);
     let start = Instant::now();
-    let pid = loop {
-        if let Some(p) = run.pids().and_then(|p| p["controller"].as_u64()) {
-            break p;
-        }
-        assert!(start.elapsed() < Duration::from_secs(60), "no pids.json");
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    // Watch the run's own ground truth and kill the controller once it is well under way, at
-    // the same point of the run however fast or loaded the machine is.
-    {
-        let rt = rover_runtime::Runtime::new(&run.prefix, "kill-watch").expect("watch node");
-        let mut truth = rt
-            .input::<shm_types::SimTruth>(&shm_types::SIM_TRUTH)
-            .expect("watch sim/truth");
-        let mut tick = 0;
-        while tick < 500 {
-            assert!(start.elapsed() < LIMIT, "the run never reached tick 500");
-            let _ = truth
-                .wait(Duration::from_millis(50))
-                .expect("wait on sim/truth");
-            if let Some(t) = truth.latest().expect("read sim/truth") {
-                tick = t.header.tick;
-            }
-        }
-    }
+    let pid = pid_of(&run, "controller", start);
+    // Kill the controller once the run is well under way, at the same point of the run however
+    // fast or loaded the machine is.
+    wait_for_tick(&run, 500, start);
     // SAFETY: the controller of this test's own run.
     unsafe { libc::kill(pid as i32, libc::SIGKILL) };
     let (ok, out, err) = run.wait(LIMIT);
