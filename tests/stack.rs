@@ -322,21 +322,29 @@ fn pid_of(run: &Run, name: &str, start: Instant) -> u64 {
     }
 }
 
-#[test]
-fn killed_optimiser_leaves_the_controller_commanding_degraded_until_it_is_back() {
-    let mut run = Run::new("kill_opt");
-    // Without the optimiser's answer the controller waits one lockstep timeout, then commands
-    // equal torque distribution: within the driver's 2 T and the simulator's 4 T.
+/// A 2 m lockstep run with a 20 ms lockstep timeout whose `process` is killed (SIGKILL) once
+/// the simulator reached `tick`, at the same point of the run however fast or loaded the
+/// machine is; it must finish with that process restarted once.
+fn run_killing(name: &str, process: &str, tick: u64) -> Run {
+    let mut run = Run::new(name);
     run.spawn(&["stack.distance_m=2.0", "stack.lockstep_timeout_ms=20"]);
     let start = Instant::now();
-    let pid = pid_of(&run, "optimiser", start);
-    wait_for_tick(&run, 300, start);
-    // SAFETY: the optimiser of this test's own run.
+    let pid = pid_of(&run, process, start);
+    wait_for_tick(&run, tick, start);
+    // SAFETY: a process of this test's own run.
     unsafe { libc::kill(pid as i32, libc::SIGKILL) };
     let (ok, out, err) = run.wait(LIMIT);
     assert!(ok, "run did not finish after the kill\n{out}\n{err}");
+    assert_eq!(run.summary()["restarts_by_process"][process], 1);
+    run
+}
+
+#[test]
+fn killed_optimiser_leaves_the_controller_commanding_degraded_until_it_is_back() {
+    // Without the optimiser's answer the controller waits one lockstep timeout, then commands
+    // equal torque distribution: within the driver's 2 T and the simulator's 4 T.
+    let run = run_killing("kill_opt", "optimiser", 300);
     let s = run.summary();
-    assert_eq!(s["restarts_by_process"]["optimiser"], 1, "{s}");
     assert_eq!(s["missed_commands"], 0, "{s}");
 
     let trace = recorder::read_trace(&run.mcap()).expect("MCAP stays readable");
@@ -374,21 +382,10 @@ fn killed_optimiser_leaves_the_controller_commanding_degraded_until_it_is_back()
 
 #[test]
 fn killed_controller_is_replaced_while_the_driver_holds_the_safe_state() {
-    let mut run = Run::new("kill");
-    // A short lockstep timeout makes every tick without a controller cost only 2 × 20 ms of
-    // the driver's wait, so the restart (≥ 100 ms backoff) spans several ticks.
-    run.spawn(&["stack.distance_m=2.0", "stack.lockstep_timeout_ms=20"]);
-    let start = Instant::now();
-    let pid = pid_of(&run, "controller", start);
-    // Kill the controller once the run is well under way, at the same point of the run however
-    // fast or loaded the machine is.
-    wait_for_tick(&run, 500, start);
-    // SAFETY: the controller of this test's own run.
-    unsafe { libc::kill(pid as i32, libc::SIGKILL) };
-    let (ok, out, err) = run.wait(LIMIT);
-    assert!(ok, "run did not finish after the kill\n{out}\n{err}");
+    // Every tick without a controller costs only the driver's 2 × 20 ms wait, so the restart
+    // (≥ 100 ms backoff) spans several ticks.
+    let run = run_killing("kill", "controller", 500);
     let s = run.summary();
-    assert_eq!(s["restarts_by_process"]["controller"], 1, "{s}");
 
     let trace = recorder::read_trace(&run.mcap()).expect("MCAP stays readable");
     let cmd_ticks = trace.ticks("rover/wheel_cmd");
