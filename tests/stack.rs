@@ -33,6 +33,8 @@ fn flat_run_drives_one_metre_and_records_every_tick() {
     assert!(slip.iter().all(|x| x.is_finite() && *x >= 0.0), "{slip:?}");
     assert_eq!(s["controller_mode"], "torque");
     assert_eq!(s["restarts"], 0);
+    assert_eq!(s["trace_gaps"], serde_json::json!({}), "{s}");
+    assert!(!out.contains("missing from the trace"), "{out}");
     for key in [
         "duration_s",
         "ticks",
@@ -386,6 +388,11 @@ fn killed_controller_is_replaced_while_the_driver_holds_the_safe_state() {
     // (≥ 100 ms backoff) spans several ticks.
     let run = run_killing("kill", "controller", 500);
     let s = run.summary();
+    // The outage shows in the summary as ticks without a command in the trace.
+    assert!(
+        s["trace_gaps"]["rover/wheel_cmd"].as_u64().unwrap_or(0) > 0,
+        "{s}"
+    );
 
     let trace = recorder::read_trace(&run.mcap()).expect("MCAP stays readable");
     let cmd_ticks = trace.ticks("rover/wheel_cmd");

@@ -49,6 +49,10 @@ pub struct Summary {
     /// Wall time from the first to the last tick of the trace (s): the run without its start-up
     /// and shutdown.
     pub ticking_wall_s: Option<f64>,
+    /// Per topic, ticks between its first and last that have no message in the trace: never
+    /// published (a process was down) or overwritten before the recorder read them. Topics
+    /// without gaps are left out.
+    pub trace_gaps: BTreeMap<String, u64>,
     /// The MCAP trace (empty when the recorder was disabled).
     pub mcap: String,
     /// Wall-clock time of the run, start-up to stop (s).
@@ -108,6 +112,7 @@ impl Summary {
             peak_abs_torque_nm: None,
             latency_us: None,
             ticking_wall_s: None,
+            trace_gaps: BTreeMap::new(),
             mcap: if cfg.enabled("recorder") {
                 cfg.recorder.path.clone()
             } else {
@@ -149,6 +154,11 @@ impl Summary {
             (Some(a), Some(b)) if b > a => Some((b - a) * 1e-9),
             _ => None,
         };
+        self.trace_gaps = shm_types::ALL_TOPICS
+            .iter()
+            .map(|t| (t.name.to_string(), trace.check_ticks(t.name).missing))
+            .filter(|(_, missing)| *missing > 0)
+            .collect();
     }
 
     /// The human-readable table.
@@ -195,6 +205,17 @@ impl Summary {
         }
         if !self.mcap.is_empty() {
             s.push_str(&format!("  trace           {}\n", self.mcap));
+        }
+        if !self.trace_gaps.is_empty() {
+            let gaps: Vec<String> = self
+                .trace_gaps
+                .iter()
+                .map(|(topic, n)| format!("{topic} {n}"))
+                .collect();
+            s.push_str(&format!(
+                "  ticks missing from the trace: {} (`rover report` lists them)\n",
+                gaps.join(", ")
+            ));
         }
         s
     }
