@@ -485,7 +485,8 @@ fn strict_summit(p: Vector, n: Vector, others: impl IntoIterator<Item = Option<V
 }
 
 /// The contact sets of a wheel (`pose`: cylinder in the heightfield's frame) on a grid, in the
-/// order their manifolds are built; `None` for grids left to parry.
+/// order their manifolds are built; `None` for grids left to parry, and when the grid cuts into
+/// the wheel somewhere these contacts do not reach (module docs).
 fn grid_features(
     hf: &HeightField,
     cyl: &Cylinder,
