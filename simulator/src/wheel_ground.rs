@@ -515,7 +515,7 @@ fn grid_features(
 }
 
 /// A wheel's patch and, per patch vertex, the deepest contact found at a feature it is a
-/// corner of: kept per thread, so finding contacts neither allocates nor copies them.
+/// corner of: kept per thread, so the ~12 KB are not initialised and copied for every wheel.
 struct Scratch {
     patch: Patch,
     reached: [Real; MAX_SPAN * MAX_SPAN],
