@@ -324,12 +324,15 @@ fn pid_of(run: &Run, name: &str, start: Instant) -> u64 {
     }
 }
 
-/// A 2 m lockstep run with a 20 ms lockstep timeout whose `process` is killed (SIGKILL) once
-/// the simulator reached `tick`, at the same point of the run however fast or loaded the
-/// machine is; it must finish with that process restarted once.
-fn run_killing(name: &str, process: &str, tick: u64) -> Run {
+/// The lockstep run of the kill tests: 2 m, a 20 ms lockstep timeout.
+const KILL_RUN: [&str; 2] = ["stack.distance_m=2.0", "stack.lockstep_timeout_ms=20"];
+
+/// A run (`sets`) whose `process` is killed (SIGKILL) once the simulator reached `tick`, at the
+/// same point of the run however fast or loaded the machine is; it must finish with that
+/// process restarted once.
+fn run_killing(name: &str, sets: &[&str], process: &str, tick: u64) -> Run {
     let mut run = Run::new(name);
-    run.spawn(&["stack.distance_m=2.0", "stack.lockstep_timeout_ms=20"]);
+    run.spawn(sets);
     let start = Instant::now();
     let pid = pid_of(&run, process, start);
     wait_for_tick(&run, tick, start);
@@ -345,7 +348,7 @@ fn run_killing(name: &str, process: &str, tick: u64) -> Run {
 fn killed_optimiser_leaves_the_controller_commanding_degraded_until_it_is_back() {
     // Without the optimiser's answer the controller waits one lockstep timeout, then commands
     // equal torque distribution: within the driver's 2 T and the simulator's 4 T.
-    let run = run_killing("kill_opt", "optimiser", 300);
+    let run = run_killing("kill_opt", &KILL_RUN, "optimiser", 300);
     let s = run.summary();
     assert_eq!(s["missed_commands"], 0, "{s}");
 
@@ -383,10 +386,44 @@ fn killed_optimiser_leaves_the_controller_commanding_degraded_until_it_is_back()
 }
 
 #[test]
+fn in_real_time_outputs_without_a_new_command_carry_no_latency_of_their_own() {
+    // With the controller killed the driver holds its last command, then its safe state, on
+    // its own deadline: those outputs answer no new sensor sample, so they must not enter the
+    // latency statistics as ~0 µs (the chain of five processes takes tens of µs).
+    let run = run_killing(
+        "rt_kill",
+        &["stack.mode=\"realtime\"", "stack.distance_m=0.4"],
+        "controller",
+        150,
+    );
+    let trace = recorder::read_trace(&run.mcap()).expect("MCAP stays readable");
+    let motors = trace.messages("rover/hw/motors");
+    let safe = motors
+        .iter()
+        .filter(|m| m.value["state"].as_str().unwrap_or("").starts_with("Safe"))
+        .count();
+    assert!(
+        safe > 0,
+        "the outage never put the driver in its safe state"
+    );
+    let latencies = recorder::chain_latencies_us(&trace);
+    let fastest = latencies.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(fastest > 5.0, "a chain latency of {fastest} µs");
+    // The safe state's outputs on the driver's own deadline answer nothing: left out.
+    assert!(
+        latencies.len() < motors.len(),
+        "{} latencies of {} outputs",
+        latencies.len(),
+        motors.len()
+    );
+    assert_clean(&run);
+}
+
+#[test]
 fn killed_controller_is_replaced_while_the_driver_holds_the_safe_state() {
     // Every tick without a controller costs only the driver's 2 × 20 ms wait, so the restart
     // (≥ 100 ms backoff) spans several ticks.
-    let run = run_killing("kill", "controller", 500);
+    let run = run_killing("kill", &KILL_RUN, "controller", 500);
     let s = run.summary();
     // The outage shows in the summary as ticks without a command in the trace.
     assert!(

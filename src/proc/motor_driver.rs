@@ -43,21 +43,22 @@ pub fn main(ctx: &Ctx) -> Result<()> {
             rates = encoders.update(&hw, dt * step as f64);
             last_hw = Some(hw);
         }
+        // The sensor sample the output answers (`None`: the driver's own answer, below).
         let (tick, origin) = match (&got, ctx.lockstep()) {
             (Some(c), _) => {
                 last_cmd_at = Some((c.header.tick, monotonic_ns()));
-                (c.header.tick, c.header.origin_ns)
+                (c.header.tick, Some(c.header.origin_ns))
             }
             // Lockstep: the simulator waits for the tick it last published.
             (None, true) => match last_hw {
                 Some(hw) if last_out.is_none_or(|t| hw.header.tick > t) => {
-                    (hw.header.tick, hw.header.stamp_ns)
+                    (hw.header.tick, Some(hw.header.stamp_ns))
                 }
                 _ => continue,
             },
             // Real time: the tick the command stream should have reached by now.
             (None, false) => match last_cmd_at {
-                Some((t, at)) => (t + (monotonic_ns() - at) / period_ns, monotonic_ns()),
+                Some((t, at)) => (t + (monotonic_ns() - at) / period_ns, None),
                 None => continue,
             },
         };
@@ -65,6 +66,10 @@ pub fn main(ctx: &Ctx) -> Result<()> {
             break;
         }
         driver.update(got.as_ref(), tick, rates, dt, &mut motors);
+        // Without a new command in real time the output answers the sample behind the command
+        // it holds (none in its safe state), not the present moment: a latency of ~0 µs would
+        // hide the late command in the trace's statistics.
+        let origin = origin.unwrap_or(motors.header.origin_ns);
         motors.header = ctx.rt.header(tick, origin);
         out.publish(&motors)?;
         last_out = Some(tick);
