@@ -19,10 +19,14 @@ struct Tap<T: rover_runtime::Payload> {
     input: Input<T>,
     channel: ChannelId<T>,
     sequence: u32,
+    /// Drains that found the buffer full: older samples may have been overwritten.
+    full: u64,
 }
 
 trait Drain {
     fn drain(&mut self, rec: &mut McapRecorder) -> Result<usize>;
+    /// (service, drains that found the buffer full).
+    fn overflows(&self) -> (&str, u64);
 }
 
 impl<T> Drain for Tap<T>
@@ -42,7 +46,22 @@ where
             self.sequence = self.sequence.wrapping_add(1);
             n += 1;
         }
+        if n >= self.input.buffer() {
+            if self.full == 0 {
+                tracing::warn!(
+                    "{}: the recorder fell {} samples behind, older ones may be lost \
+                     (is it pinned beside the simulator?)",
+                    self.input.service(),
+                    self.input.buffer()
+                );
+            }
+            self.full += 1;
+        }
         Ok(n)
+    }
+
+    fn overflows(&self) -> (&str, u64) {
+        (self.input.service(), self.full)
     }
 }
 
@@ -56,6 +75,7 @@ where
         input,
         channel,
         sequence: 0,
+        full: 0,
     }))
 }
 
@@ -111,6 +131,12 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     }
     for t in taps.iter_mut() {
         t.drain(&mut rec)?;
+    }
+    for t in &taps {
+        let (service, full) = t.overflows();
+        if full > 0 {
+            tracing::warn!("{service}: the recorder found its buffer full {full} times");
+        }
     }
     let done = rec.finish()?;
     for (topic, n) in &done.non_finite {

@@ -185,9 +185,10 @@ impl Runtime {
             service: full.clone(),
             message: e,
         };
+        let buffer = buffer.min(MAX_BUFFER);
         let subscriber = factory
             .subscriber_builder()
-            .buffer_size(buffer.min(MAX_BUFFER))
+            .buffer_size(buffer)
             .create()
             .map_err(|e| port_err("subscriber", format!("{e:?}")))?;
         let listener = if woken {
@@ -204,6 +205,7 @@ impl Runtime {
             service: full,
             subscriber,
             listener,
+            buffer,
             latest: None,
         })
     }
@@ -297,6 +299,7 @@ pub struct Input<T: Payload> {
     service: String,
     subscriber: Subscriber<StackService, T, ()>,
     listener: Option<Listener<StackService>>,
+    buffer: usize,
     latest: Option<T>,
 }
 
@@ -312,6 +315,12 @@ impl<T: Payload> Input<T> {
     /// Full service name.
     pub fn service(&self) -> &str {
         &self.service
+    }
+
+    /// Samples the input holds before the oldest unread one is overwritten by a new one: a
+    /// reader that receives this many at once may have lost older ones.
+    pub fn buffer(&self) -> usize {
+        self.buffer
     }
 
     /// The next sample in arrival order, if any (copied out of shared memory).

@@ -77,3 +77,31 @@ fn unread_samples_vanish_with_their_publisher() {
     }
     cleanup_run(&prefix);
 }
+
+/// A reader that falls behind keeps the newest `buffer()` samples: receiving that many at once is
+/// the sign that older ones were overwritten (the recorder warns on it).
+#[test]
+fn a_full_reader_keeps_the_newest_samples_and_says_how_many_it_holds() {
+    let prefix = format!("rt_overflow_{}", std::process::id());
+    {
+        let a = Runtime::new(&prefix, "producer").unwrap();
+        let b = Runtime::new(&prefix, "reader").unwrap();
+        let out = a.output::<State>(&STATE).unwrap();
+        let mut inp = b.reader::<State>(&STATE, 4).unwrap();
+        assert_eq!(inp.buffer(), 4);
+        assert!(
+            inp.wait(Duration::from_millis(1)).is_err(),
+            "a reader cannot wait"
+        );
+        for t in 0..10 {
+            out.publish(&state(t)).unwrap();
+        }
+        let mut ticks = Vec::new();
+        while let Some(s) = inp.take().unwrap() {
+            ticks.push(s.header.tick);
+        }
+        assert_eq!(ticks, vec![6, 7, 8, 9]);
+        assert_eq!(ticks.len(), inp.buffer());
+    }
+    cleanup_run(&prefix);
+}
