@@ -597,36 +597,28 @@ fn patch_features(
             let edges = [
                 (
                     n00 || n10,
-                    Some(p00),
-                    g.at(i + 1, j),
-                    [g.at(i, j + 1), g.at(i + 1, j - 1)],
-                    [k, k + 1],
+                    (p00, p10),
+                    [Some(p01), g.at(i + 1, j - 1)],
+                    [k, k10],
                 ),
                 (
                     n00 || n01,
-                    Some(p00),
-                    g.at(i, j + 1),
-                    [g.at(i + 1, j), g.at(i - 1, j + 1)],
-                    [k, k + MAX_SPAN],
+                    (p00, p01),
+                    [Some(p10), g.at(i - 1, j + 1)],
+                    [k, k01],
                 ),
-                (
-                    n10 || n01,
-                    g.at(i + 1, j),
-                    g.at(i, j + 1),
-                    [Some(p00), g.at(i + 1, j + 1)],
-                    [k + 1, k + MAX_SPAN],
-                ),
+                (n10 || n01, (p10, p01), [Some(p00), Some(p11)], [k10, k01]),
             ];
-            for (kind, (near, a, b, far, ends)) in edges.into_iter().enumerate() {
-                let Some((a, b)) = a.zip(b).filter(|_| near) else {
+            for (kind, (near, (a, b), far, ends)) in edges.into_iter().enumerate() {
+                let Some(span) = near.then(|| wheel.edge_span(a, b)).flatten() else {
                     continue;
                 };
-                let bound = wheel.edge_depth_bound(a, b);
+                let bound = wheel.edge_depth_bound(&span);
                 if bound > UNCOVERED_DEPTH_M {
                     deep_edges[n_deep.min(DEEP_EDGES - 1)] = (bound, a, b, ends);
                     n_deep += 1;
                 }
-                let Some((n, t, count)) = wheel.on_edge(a, b, prediction) else {
+                let Some((n, t, count)) = wheel.on_edge(&span, prediction) else {
                     continue;
                 };
                 if strict_summit(t[0].ground, n, far) {
@@ -678,6 +670,19 @@ fn within(prediction: Real, first: Touch, second: Option<Touch>) -> Option<([Tou
         }
     }
     (count > 0).then_some((out, count))
+}
+
+/// A ground edge `q0 + s·d`, s ∈ [0, 1], seen from a wheel: the part s ∈ [lo, hi] between its
+/// flat sides' planes, and the edge's start (from the centre) and direction across the axle.
+#[derive(Debug, Clone, Copy)]
+struct EdgeSpan {
+    q0: Vector,
+    d: Vector,
+    lo: Real,
+    hi: Real,
+    w_perp: Vector,
+    d_perp: Vector,
+    dd: Real,
 }
 
 /// A wheel in the heightfield's frame: centre, unit axle, radius, half-width.
@@ -750,35 +755,52 @@ impl Wheel {
         within(prediction, touch(lo), second).map(|(t, count)| (n, t, count))
     }
 
-    /// The part s ∈ [lo, hi] ⊆ [0, 1] of a segment between the flat sides' planes, from its
-    /// start's axial coordinate `y0` and its axial extent `dy` (|y0 + s·dy| ≤ h); `None` if no
-    /// part is.
-    fn tread_span(&self, y0: Real, dy: Real) -> Option<(Real, Real)> {
-        if dy.abs() < 1e-9 {
-            return (y0.abs() <= self.h).then_some((0.0, 1.0));
-        }
-        let (s0, s1) = ((-self.h - y0) / dy, (self.h - y0) / dy);
-        let (lo, hi) = (s0.min(s1).max(0.0), s0.max(s1).min(1.0));
-        (lo <= hi).then_some((lo, hi))
-    }
-
-    /// Contacts of the ground edge `q0`–`q1` with the rim within `prediction`: the normal from the
-    /// edge towards the axle and the edge's closest point to the axle (both ends of the part
-    /// under the tread for an edge along the axle). `None` when the closest point is an end of
-    /// the edge (a vertex's business) or the edge passes beside the wheel.
-    fn on_edge(
-        &self,
-        q0: Vector,
-        q1: Vector,
-        prediction: Real,
-    ) -> Option<(Vector, [Touch; 2], usize)> {
+    /// The ground edge `q0`–`q1` as the wheel sees it (its part between the flat sides' planes
+    /// and its parts across the axle), shared by [`Wheel::on_edge`] and
+    /// [`Wheel::edge_depth_bound`]; `None` if it passes beside the wheel.
+    fn edge_span(&self, q0: Vector, q1: Vector) -> Option<EdgeSpan> {
         let d = q1 - q0;
         let w0 = q0 - self.c;
         let (y0, dy) = (w0.dot(self.a), d.dot(self.a));
-        let (lo, hi) = self.tread_span(y0, dy)?;
+        // Part of the edge within the tread: |y0 + s·dy| ≤ h.
+        let (lo, hi) = if dy.abs() < 1e-9 {
+            if y0.abs() > self.h {
+                return None;
+            }
+            (0.0, 1.0)
+        } else {
+            let (s0, s1) = ((-self.h - y0) / dy, (self.h - y0) / dy);
+            (s0.min(s1).max(0.0), s0.max(s1).min(1.0))
+        };
+        if lo > hi {
+            return None;
+        }
         let d_perp = d - self.a * dy;
-        let w_perp = w0 - self.a * y0;
-        let dd = d_perp.length_squared();
+        Some(EdgeSpan {
+            q0,
+            d,
+            lo,
+            hi,
+            w_perp: w0 - self.a * y0,
+            d_perp,
+            dd: d_perp.length_squared(),
+        })
+    }
+
+    /// Contacts of the ground edge `e` with the rim within `prediction`: the normal from the
+    /// edge towards the axle and the edge's closest point to the axle (both ends of the part
+    /// under the tread for an edge along the axle). `None` when the closest point is an end of
+    /// the edge (a vertex's business).
+    fn on_edge(&self, e: &EdgeSpan, prediction: Real) -> Option<(Vector, [Touch; 2], usize)> {
+        let EdgeSpan {
+            q0,
+            d,
+            lo,
+            hi,
+            w_perp,
+            d_perp,
+            dd,
+        } = *e;
         let touch = |s: Real| {
             let q = q0 + d * s;
             let radial = (q - self.c) - self.a * (q - self.c).dot(self.a);
@@ -809,23 +831,15 @@ impl Wheel {
         within(prediction, first, second).map(|(t, count)| (n, t, count))
     }
 
-    /// An upper bound on how deep the segment `q0`–`q1` reaches inside the wheel: how much closer
-    /// than the radius its part between the flat sides' planes comes to the axle line.
-    fn edge_depth_bound(&self, q0: Vector, q1: Vector) -> Real {
-        let d = q1 - q0;
-        let w = q0 - self.c;
-        let (y0, dy) = (w.dot(self.a), d.dot(self.a));
-        let Some((lo, hi)) = self.tread_span(y0, dy) else {
-            return -1.0;
-        };
-        let (wp, dp) = (w - self.a * y0, d - self.a * dy);
-        let dd = dp.length_squared();
-        let s = if dd > 1e-12 {
-            (-wp.dot(dp) / dd).clamp(lo, hi)
+    /// An upper bound on how deep the edge `e` reaches inside the wheel: how much closer than the
+    /// radius its part between the flat sides' planes comes to the axle line.
+    fn edge_depth_bound(&self, e: &EdgeSpan) -> Real {
+        let s = if e.dd > 1e-12 {
+            (-e.w_perp.dot(e.d_perp) / e.dd).clamp(e.lo, e.hi)
         } else {
-            lo
+            e.lo
         };
-        self.r - (wp + dp * s).length()
+        self.r - (e.w_perp + e.d_perp * s).length()
     }
 
     /// How deep the segment `q0`–`q1` reaches inside the wheel at its deepest point (depth: the
@@ -911,6 +925,11 @@ impl Wheel {
 mod tests {
     use super::*;
 
+    /// The rim contact of the ground edge `q0`–`q1` within 5 mm, as the grid finds it.
+    fn edge_contact(w: &Wheel, q0: Vector, q1: Vector) -> Option<(Vector, [Touch; 2], usize)> {
+        w.edge_span(q0, q1).and_then(|e| w.on_edge(&e, 0.005))
+    }
+
     fn wheel_at(c: Vector) -> Wheel {
         Wheel {
             c,
@@ -985,7 +1004,7 @@ mod tests {
         for side in [1.0, -1.0] {
             assert!(w.on_face([q0, q1, down(side)], 0.005).is_none());
         }
-        let (n, t, count) = w.on_edge(q0, q1, 0.005).unwrap();
+        let (n, t, count) = edge_contact(&w, q0, q1).unwrap();
         assert_eq!(count, 1);
         assert!((n - Vector::Y).length() < 1e-4, "normal {n}");
         assert!(
@@ -1009,22 +1028,13 @@ mod tests {
     #[test]
     fn a_crest_along_the_axle_is_a_line_contact_across_the_tread() {
         let w = wheel_at(Vector::new(0.0, 0.075, 0.0));
-        let (n, t, count) = w
-            .on_edge(
-                Vector::new(0.0, 0.0, -0.1),
-                Vector::new(0.0, 0.0, 0.1),
-                0.005,
-            )
-            .unwrap();
+        let (n, t, count) =
+            edge_contact(&w, Vector::new(0.0, 0.0, -0.1), Vector::new(0.0, 0.0, 0.1)).unwrap();
         assert_eq!(count, 2);
         assert!((n - Vector::Y).length() < 1e-6);
         assert!((t[0].ground.z + 0.025).abs() < 1e-6 && (t[1].ground.z - 0.025).abs() < 1e-6);
         // An edge whose closest point to the axle is its end is left to the vertex.
-        let end = w.on_edge(
-            Vector::new(0.01, 0.0, 0.0),
-            Vector::new(0.1, 0.0, 0.0),
-            0.005,
-        );
+        let end = edge_contact(&w, Vector::new(0.01, 0.0, 0.0), Vector::new(0.1, 0.0, 0.0));
         assert!(end.is_none());
     }
 
@@ -1127,6 +1137,5 @@ mod completeness {
             left < checked / 4,
             "{left} of {checked} poses left to parry"
         );
-        eprintln!("{left} of {checked} left to parry");
     }
 }
