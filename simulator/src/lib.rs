@@ -48,8 +48,11 @@
 //! - **Motors**: M_i positive drives forward: +M_i about the wheel's axle (+y of the body) on
 //!   the wheel, −M_i on its carrier; saturated at `rover.torque_max_nm`. No command in a period
 //!   (`step(None)`): the watchdog applies `motor_driver.safe_state` — zero torque, or a brake
-//!   −`brake_gain`·ω saturated at the motor limit, solved implicitly as the joint's velocity
-//!   motor so it is stable at any gain.
+//!   −`brake_gain`·ω that, once the wheel turns slower than [`BRAKE_HOLD_BELOW_RAD_S`], holds it
+//!   where it stopped with a spring critically damped by that gain (as a parked wheel's brake
+//!   holds); saturated at the motor limit (a hold pushed past it slips), solved implicitly as
+//!   the joint's motor so it is stable at any gain. A viscous brake alone let solver residuals
+//!   creep a braked rover at 0.17 mm/s on flat ground; the hold leaves none.
 //! - **Rolling resistance**: −c·N·R·tanh(ω/ε) on each wheel (c = `terrain.rolling_resistance`,
 //!   N its current normal force, ω its spin about the axle, ε = [`ROLLING_EPS_RAD_S`]), reacted
 //!   by the ground. Coulomb friction `terrain.friction` on wheels and body; rectangles of
@@ -75,10 +78,11 @@
 //!   step per control tick (a step's contact and constraint setup is paid once per tick). The
 //!   total slip S (eq. 9) of a 2 m type-1 run converges at every setting tried
 //!   (`examples/settings.rs`, seed 1: 0.999 m at the default, 0.992 m at twice the rate; the test
-//!   suite asserts < 5 % for halving the step). What chose the passes is statics: with one pass
-//!   per substep a braked rover at rest creeps at a speed set by the substep (3.8 mm/s at
-//!   300 Hz / 4, 0.16 mm/s at 1 kHz / 8); at the default it creeps 0.17 mm/s and
-//!   `rover validate-model` poses move < 0.6 mm in 2 s (5 substeps, or 8 of 8+8 passes, fail).
+//!   suite asserts < 5 % for halving the step). What chose the passes is statics: under a purely
+//!   viscous brake a braked rover at rest crept at a speed set by the substep and the passes
+//!   (3.8 mm/s at 300 Hz / 4 with one pass, 0.17 mm/s at the default; the holding brake below
+//!   leaves none at any setting tried), and `rover validate-model` poses must move < 1 mm in
+//!   2 s under the optimiser's torques (5 substeps, or 8 of 8+8 passes, fail).
 //! - **Ground shapes**: flat ground and slopes are exact half-spaces (parry's half-space vs
 //!   cylinder contact is analytic: the rim line, no GJK); profiles are triangle strips through
 //!   their vertices; 3D terrains are heightfields. `FIX_INTERNAL_EDGES` on meshes/heightfields.
@@ -131,7 +135,8 @@ pub mod wheel_ground;
 pub use error::SimError;
 pub use preview::{PreviewInfo, preview};
 pub use sim::{
-    DROP_CLEARANCE_M, FORK_DAMPING, GRAVITY, PREDICTION_M, ROLLING_EPS_RAD_S, Simulator,
+    BRAKE_HOLD_BELOW_RAD_S, DROP_CLEARANCE_M, FORK_DAMPING, GRAVITY, PREDICTION_M,
+    ROLLING_EPS_RAD_S, Simulator,
 };
 pub use terrain::{Ground, HeightGrid, Profile, Terrain};
 

@@ -29,6 +29,9 @@ pub const DROP_CLEARANCE_M: f64 = 0.003;
 pub const PREDICTION_M: f64 = 0.005;
 /// Standard gravity (m/s²).
 pub const GRAVITY: f64 = 9.81;
+/// A braked wheel turning slower than this relative to its carrier (rad/s; 1.5 mm/s at the
+/// rim) has stopped, and the brake holds it where it is.
+pub const BRAKE_HOLD_BELOW_RAD_S: f64 = 0.02;
 
 /// What drives the wheels during one control period.
 #[derive(Debug, Clone, Copy)]
@@ -100,6 +103,8 @@ struct Params {
     no_load_speed: f64,
     rolling: f64,
     brake_gain: f64,
+    /// Stiffness of a stopped braked wheel's hold (N·m/rad): critically damped by `brake_gain`.
+    brake_stiffness: f64,
     safe_state: SafeState,
     distance_limit: f64,
     duration_limit: f64,
@@ -127,6 +132,8 @@ pub struct Simulator {
     slip_total: [f64; WHEELS],
     tick_pos: DVec3,
     braking: bool,
+    /// Per wheel, the joint angle a braked wheel is held at once it has stopped.
+    brake_hold: [Option<f64>; WHEELS],
     /// Contacts found ahead of a step, when the analytic wheel–heightfield contacts are in use.
     prefetched: Option<Arc<Prefetched>>,
 }
@@ -243,6 +250,7 @@ impl Simulator {
             no_load_speed: r.motor_no_load_speed_rad_s,
             rolling: cfg.terrain.rolling_resistance,
             brake_gain: cfg.motor_driver.brake_gain,
+            brake_stiffness: brake_hold_stiffness(cfg),
             safe_state: cfg.motor_driver.safe_state,
             distance_limit: s.distance_m,
             duration_limit: s.duration_s,
@@ -268,6 +276,7 @@ impl Simulator {
             slip_total: [0.0; WHEELS],
             tick_pos: origin,
             braking: false,
+            brake_hold: [None; WHEELS],
             prefetched,
         };
         for i in 0..WHEELS {
@@ -450,26 +459,92 @@ impl Simulator {
         -twist_angle(qb.inverse() * ql, DVec3::Y)
     }
 
+    /// Relative angle of wheel `i`'s joint (wheel against carrier about the axle), as rapier's
+    /// joint motor measures it.
+    fn wheel_joint_angle(&self, i: usize) -> f64 {
+        let data = &self
+            .world
+            .impulse_joints
+            .get(self.h.wheel_joints[i])
+            .map(|j| j.data);
+        let Some(data) = data else { return 0.0 };
+        let f1 = self.rot(self.carrier(i)) * dq(data.local_frame1.rotation);
+        let f2 = self.rot(self.h.wheels[i]) * dq(data.local_frame2.rotation);
+        twist_angle(f1.inverse() * f2, DVec3::X)
+    }
+
+    /// Wheel `i`'s rotation rate relative to its carrier, about the axle (rad/s).
+    fn wheel_rel_rate(&self, i: usize) -> f64 {
+        let c = self.carrier(i);
+        let a = self.rot(c) * self.geom.axle_dir[i];
+        (self.angvel(self.h.wheels[i]) - self.angvel(c)).dot(a)
+    }
+
+    /// The watchdog's brake, set for the coming period: on each wheel joint an implicit motor,
+    /// viscous (`−brake_gain·ω`) while the wheel turns, and once it turns slower than
+    /// [`BRAKE_HOLD_BELOW_RAD_S`] a damped spring holding the angle where it stopped, as a
+    /// brake holds a parked wheel (a viscous brake alone lets solver residuals creep the rover).
+    /// Both are saturated at the motor limit; a hold pushed past it slips to the limit.
     fn set_brake(&mut self, on: bool) {
-        if on == self.braking {
-            return;
-        }
-        self.braking = on;
-        let (gain, max) = (self.p.brake_gain as Real, self.p.torque_max as Real);
-        for &j in &self.h.wheel_joints {
-            if let Some(joint) = self.world.impulse_joints.get_mut(j, true) {
-                if on {
-                    joint
-                        .data
-                        .set_motor_model(JointAxis::AngX, MotorModel::ForceBased)
-                        .set_motor_velocity(JointAxis::AngX, 0.0, gain)
-                        .set_motor_max_force(JointAxis::AngX, max);
-                } else {
-                    joint.data.motor_axes.remove(JointAxesMask::ANG_X);
-                    joint.data.motors[JointAxis::AngX as usize].impulse = 0.0;
+        if !on {
+            if self.braking {
+                for &j in &self.h.wheel_joints {
+                    if let Some(joint) = self.world.impulse_joints.get_mut(j, true) {
+                        joint.data.motor_axes.remove(JointAxesMask::ANG_X);
+                        joint.data.motors[JointAxis::AngX as usize].impulse = 0.0;
+                    }
                 }
             }
+            self.braking = false;
+            self.brake_hold = [None; WHEELS];
+            return;
         }
+        self.braking = true;
+        let (gain, k, max) = (self.p.brake_gain, self.p.brake_stiffness, self.p.torque_max);
+        for i in 0..WHEELS {
+            let theta = self.wheel_joint_angle(i);
+            let hold = match self.brake_hold[i] {
+                _ if k <= 0.0 => None,
+                None if self.wheel_rel_rate(i).abs() < BRAKE_HOLD_BELOW_RAD_S => Some(theta),
+                None => None,
+                Some(a) => {
+                    let d = wrap_pi(a - theta);
+                    let slip = max / k;
+                    Some(if d.abs() > slip {
+                        wrap_pi(theta + slip.copysign(d))
+                    } else {
+                        a
+                    })
+                }
+            };
+            self.brake_hold[i] = hold;
+            if let Some(joint) = self
+                .world
+                .impulse_joints
+                .get_mut(self.h.wheel_joints[i], true)
+            {
+                joint
+                    .data
+                    .set_motor_model(JointAxis::AngX, MotorModel::ForceBased)
+                    .set_motor(
+                        JointAxis::AngX,
+                        hold.unwrap_or(0.0) as Real,
+                        0.0,
+                        if hold.is_some() { k as Real } else { 0.0 },
+                        gain as Real,
+                    )
+                    .set_motor_max_force(JointAxis::AngX, max as Real);
+            }
+        }
+    }
+
+    /// The torque the watchdog's brake puts on wheel `i` (N·m, about its axle).
+    fn brake_torque(&self, i: usize, w_rel: f64) -> f64 {
+        let spring = match self.brake_hold[i] {
+            Some(a) => self.p.brake_stiffness * wrap_pi(a - self.wheel_joint_angle(i)),
+            None => 0.0,
+        };
+        (spring - self.p.brake_gain * w_rel).clamp(-self.p.torque_max, self.p.torque_max)
     }
 
     fn run_period(&mut self, drive: Drive) {
@@ -502,10 +577,8 @@ impl Simulator {
                     dc_motor_limit(t[i], w_rel, self.p.torque_max, self.p.no_load_speed)
                 }
                 Drive::Watchdog(SafeState::ZeroTorque) => 0.0,
-                // The brake is the joint's implicit velocity motor; report its torque.
-                Drive::Watchdog(SafeState::Brake) => {
-                    (-self.p.brake_gain * w_rel).clamp(-self.p.torque_max, self.p.torque_max)
-                }
+                // The brake is the joint's implicit motor; report its torque.
+                Drive::Watchdog(SafeState::Brake) => self.brake_torque(i, w_rel),
             };
             // Rolling resistance, limited so it cannot reverse a free wheel within one step.
             let nrm = self.wheels[i].normal.max(0.0);
@@ -723,6 +796,17 @@ impl Simulator {
             }
         }
     }
+}
+
+/// Stiffness of a stopped braked wheel's hold (N·m/rad), `brake_gain²/(4J)`: critically damped
+/// by the brake's own damping, with J the inertia one wheel sees when all six roll together (a
+/// sixth of the rover at the wheel radius plus the wheel, a disc).
+fn brake_hold_stiffness(cfg: &LaunchConfig) -> f64 {
+    let r = &cfg.rover;
+    let j = (r.total_mass() / WHEELS as f64 + 0.5 * r.wheel_mass_kg) * r.wheel_radius().powi(2);
+    let c = cfg.motor_driver.brake_gain;
+    let k = c * c / (4.0 * j);
+    if k.is_finite() && k > 0.0 { k } else { 0.0 }
 }
 
 fn brake_is_motor(d: Drive) -> bool {

@@ -383,6 +383,7 @@ mod tests {
             sim.sense(&mut hw, &mut truth);
             drift.update(&truth);
         }
-        assert!(drift.max_m() < 1e-4, "drift {} m", drift.max_m());
+        // A viscous brake alone let solver residuals creep it at 0.17 mm/s (0.085 mm here).
+        assert!(drift.max_m() < 1e-5, "drift {} m", drift.max_m());
     }
 }

@@ -97,6 +97,25 @@ fn equal_holding_torques_hold_the_rover_on_a_10_degree_slope() {
 }
 
 #[test]
+fn the_watchdog_brake_holds_the_rover_parked_on_a_15_degree_slope() {
+    // Settled braked from the drop; a viscous brake alone would let it roll at the speed where
+    // the brake torque balances the downhill pull (~0.4 N·m per wheel: ~4 cm/s here).
+    let cfg = slope_cfg(15.0);
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let (_, t0) = sense(&mut sim);
+    for _ in 0..200 {
+        sim.step(None);
+    }
+    let (_, t) = sense(&mut sim);
+    let moved = dist(t.position_m, t0.position_m);
+    assert!(moved < 2e-4, "moved {moved:.6} m in 2 s");
+    // Facing uphill, the brakes carry the downhill pull forward: Σ M = W sin α · R.
+    let sm: f64 = t.applied_torque_nm.iter().sum();
+    let want = holding_torque(&cfg) * WHEELS as f64;
+    assert!((sm - want).abs() < 0.02 * want, "Σ M = {sm}, want {want}");
+}
+
+#[test]
 fn constant_equal_torques_drive_forward_and_slip_is_reported_per_wheel() {
     let cfg = LaunchConfig::default();
     let mut sim = Simulator::new(&cfg).unwrap();
@@ -183,6 +202,13 @@ fn watchdog_brakes_or_frees_the_wheels_and_counts_missed_commands() {
                 for i in 0..WHEELS {
                     assert!(t.applied_torque_nm[i].abs() <= cfg.rover.torque_max_nm + 1e-9);
                 }
+                // Stopped, it stays where it stopped: no creep, no spring back.
+                for _ in 0..50 {
+                    sim.step(None);
+                }
+                let (_, later) = sense(&mut sim);
+                let moved = dist(later.position_m, t.position_m);
+                assert!(moved < 1e-4, "moved {moved:.6} m after stopping");
             }
             // Zero torque: it coasts, slowed only by rolling resistance.
             SafeState::ZeroTorque => {
