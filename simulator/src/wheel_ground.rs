@@ -23,7 +23,8 @@
 //! convex edge or summit. So every step checks that each grid vertex and edge lying more than
 //! [`UNCOVERED_DEPTH_M`] inside the wheel is reached, as deep, by a contact found at one of
 //! its faces, edges or itself; if one is not, that wheel's contacts for this step are parry's
-//! (about 2% of a type-2 drive's wheel steps). A test checks on random wheel poses over a
+//! (about 2% of a type-2 drive's wheel steps), warm-started from parry's own of the step
+//! before when that was parry's too. A test checks on random wheel poses over a
 //! type-2 grid that no penetration deeper than 0.5 mm goes unreached otherwise.
 //!
 //! The contacts of the next step can be found ahead of it ([`Prefetched`]): the simulator process
@@ -277,12 +278,17 @@ impl PersistentQueryDispatcher<ContactManifoldData, ContactData> for WheelGround
             .take(&key)
             .unwrap_or_else(|| grid_features(hf, cyl, &pose, prediction));
         let Some(features) = got else {
-            // parry's heightfield contacts index their manifolds through their workspace:
-            // hand it over empty, not with manifolds built here.
-            manifolds.clear();
-            *workspace = None;
+            // parry indexes its manifolds through its workspace: hand it over empty when the
+            // manifolds are ours, as its own from the step before when that was parry's too
+            // (so its contacts warm-start, and a wheel left to parry for several steps does not
+            // restart its contacts from zero impulse every step).
+            if !left_to_parry(manifolds) {
+                manifolds.clear();
+                *workspace = None;
+            }
             return Err(Unsupported);
         };
+        *workspace = None;
         let mut m = Manifolds {
             old: std::mem::take(manifolds),
             out: manifolds,
@@ -308,6 +314,11 @@ impl PersistentQueryDispatcher<ContactManifoldData, ContactData> for WheelGround
     ) -> Result<(), Unsupported> {
         Err(Unsupported)
     }
+}
+
+/// The pair's contacts of the last step were parry's: manifolds, none of them built here.
+fn left_to_parry(manifolds: &[ContactManifold]) -> bool {
+    !manifolds.is_empty() && manifolds.iter().all(|m| m.data.user_data != EXACT_CONTACTS)
 }
 
 /// One contact set of a wheel on a grid: its manifold's subshape id (its feature), normal
