@@ -102,8 +102,10 @@ fn validate_model_holds_where_a_wheel_presses_a_step_with_its_corner_or_side() {
     // Poses of the 100-pose sets on type 2 that failed while the analytic wheel contacts
     // missed grid corners and edges inside a wheel's rim edge or flat side (a step's corner, a
     // step's wall): seed 5 poses 77 and 97 drifted 9.3 and 7.3 mm (and 97 erred by 6.8% of
-    // the weight), seed 1 pose 61 drifted 3.6 mm.
-    for (seed, k) in [(5, 77), (5, 97), (1, 61)] {
+    // the weight), seed 1 pose 61 drifted 3.6 mm; and where a wheel left to parry restarted its
+    // contacts every step or came back to sink again at once: seed 2 pose 63 drifted 1.3 mm,
+    // seed 6 pose 57 2.2 mm.
+    for (seed, k) in [(5, 77), (5, 97), (1, 61), (2, 63), (6, 57)] {
         let r = validate_one_pose(seed, k);
         assert_eq!(r["poses"], 1);
         let p = &r["per_pose"][0];

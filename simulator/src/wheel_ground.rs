@@ -22,10 +22,11 @@
 //! rim's edge that is no summit, or a step's wall against a flat side, touch through no face,
 //! convex edge or summit. So every step checks that each grid vertex and edge lying more than
 //! [`UNCOVERED_DEPTH_M`] inside the wheel is reached, as deep, by a contact found at one of
-//! its faces, edges or itself; if one is not, that wheel's contacts for this step are parry's
-//! (about 2% of a type-2 drive's wheel steps), warm-started from parry's own of the step
-//! before when that was parry's too. A test checks on random wheel poses over a
-//! type-2 grid that no penetration deeper than 0.5 mm goes unreached otherwise.
+//! its faces, edges or itself; if one is not, that wheel's contacts for this step are parry's,
+//! warm-started from parry's own of the step before when that was parry's too. Such a wheel
+//! comes back only once everything of the grid within [`RETURN_GAP_M`] of it is reached (in all
+//! about 2% of a type-2 drive's wheel steps are parry's). A test checks on random wheel poses
+//! over a type-2 grid that no penetration deeper than 0.5 mm goes unreached otherwise.
 //!
 //! The contacts of the next step can be found ahead of it ([`Prefetched`]): the simulator process
 //! does so while it waits for the motor command, and the step only copies them.
@@ -58,6 +59,13 @@ pub const EXACT_CONTACTS: u32 = 0x5748_4c31;
 /// A grid vertex or edge this deep inside a wheel must be reached by one of the contacts found
 /// at it, else the wheel is left to parry (m).
 pub const UNCOVERED_DEPTH_M: Real = 2e-4;
+/// A wheel left to parry comes back only when every grid vertex and edge closer to it than this
+/// (gap, m) is reached by a contact at one of its features within [`UNCOVERED_DEPTH_M`]. Under
+/// parry's contacts the spot that sent it there carries load without cutting in; coming back as
+/// soon as nothing cut in let the wheel sink into it again at once, switching between the two
+/// every two or three steps (and drifting 1–2 mm in 2 s at rest). 2 mm keeps ~1% more of a
+/// type-2 drive's wheel steps with parry; 5 mm kept 12%.
+pub const RETURN_GAP_M: Real = 2e-3;
 /// Grid vertices inside a wheel deeper than [`UNCOVERED_DEPTH_M`] checked per step; more leave
 /// the wheel to parry.
 const DEEP_VERTICES: usize = 32;
@@ -86,6 +94,7 @@ pub fn dispatcher(
 /// passes (bits), which side is the wheel, and the two shapes (addresses).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Key {
+    returning: bool,
     pose: [u32; 7],
     prediction: u32,
     flipped: bool,
@@ -94,6 +103,7 @@ struct Key {
 
 impl Key {
     fn new(
+        returning: bool,
         pos12: &Pose,
         prediction: Real,
         flipped: bool,
@@ -102,6 +112,7 @@ impl Key {
     ) -> Self {
         let (t, r) = (pos12.translation, pos12.rotation);
         Self {
+            returning,
             pose: [t.x, t.y, t.z, r.x, r.y, r.z, r.w].map(Real::to_bits),
             prediction: prediction.to_bits(),
             flipped,
@@ -143,10 +154,12 @@ impl Prefetched {
                     continue;
                 };
                 let pos12 = co1.position().inv_mul(co2.position());
+                let returning = left_to_parry(pair.manifolds());
                 if let Some((key, hf, cyl, pose)) =
-                    wheel_pair(&pos12, co1.shape(), co2.shape(), prediction)
+                    wheel_pair(returning, &pos12, co1.shape(), co2.shape(), prediction)
                 {
-                    entries.push((key, grid_features(hf, cyl, &pose, prediction)));
+                    let found = grid_features(hf, cyl, &pose, prediction, returning);
+                    entries.push((key, found));
                 }
             }
         }
@@ -181,15 +194,21 @@ impl Prefetched {
 /// The grid, the wheel and the wheel's pose in the grid's frame, if `g1`–`g2` is a wheel on a
 /// heightfield (either order).
 fn wheel_pair<'a>(
+    returning: bool,
     pos12: &Pose,
     g1: &'a dyn Shape,
     g2: &'a dyn Shape,
     prediction: Real,
 ) -> Option<(Key, &'a HeightField, &'a Cylinder, Pose)> {
     if let (Some(hf), Some(cyl)) = (g1.as_heightfield(), g2.as_cylinder()) {
-        Some((Key::new(pos12, prediction, false, hf, cyl), hf, cyl, *pos12))
+        Some((
+            Key::new(returning, pos12, prediction, false, hf, cyl),
+            hf,
+            cyl,
+            *pos12,
+        ))
     } else if let (Some(cyl), Some(hf)) = (g1.as_cylinder(), g2.as_heightfield()) {
-        let key = Key::new(pos12, prediction, true, hf, cyl);
+        let key = Key::new(returning, pos12, prediction, true, hf, cyl);
         Some((key, hf, cyl, pos12.inverse()))
     } else {
         None
@@ -270,19 +289,20 @@ impl PersistentQueryDispatcher<ContactManifoldData, ContactData> for WheelGround
         manifolds: &mut Vec<ContactManifold>,
         workspace: &mut Option<ContactManifoldsWorkspace>,
     ) -> Result<(), Unsupported> {
-        let Some((key, hf, cyl, pose)) = wheel_pair(pos12, g1, g2, prediction) else {
+        let returning = left_to_parry(manifolds);
+        let Some((key, hf, cyl, pose)) = wheel_pair(returning, pos12, g1, g2, prediction) else {
             return Err(Unsupported);
         };
         let got = self
             .prefetched
             .take(&key)
-            .unwrap_or_else(|| grid_features(hf, cyl, &pose, prediction));
+            .unwrap_or_else(|| grid_features(hf, cyl, &pose, prediction, returning));
         let Some(features) = got else {
             // parry indexes its manifolds through its workspace: hand it over empty when the
             // manifolds are ours, as its own from the step before when that was parry's too
             // (so its contacts warm-start, and a wheel left to parry for several steps does not
             // restart its contacts from zero impulse every step).
-            if !left_to_parry(manifolds) {
+            if !returning {
                 manifolds.clear();
                 *workspace = None;
             }
@@ -497,12 +517,14 @@ fn strict_summit(p: Vector, n: Vector, others: impl IntoIterator<Item = Option<V
 
 /// The contact sets of a wheel (`pose`: cylinder in the heightfield's frame) on a grid, in the
 /// order their manifolds are built; `None` for grids left to parry, and when the grid cuts into
-/// the wheel somewhere these contacts do not reach (module docs).
+/// the wheel somewhere these contacts do not reach (module docs), or, for a wheel `returning`
+/// from parry, comes closer than [`RETURN_GAP_M`] where they do not reach.
 fn grid_features(
     hf: &HeightField,
     cyl: &Cylinder,
     pose: &Pose,
     prediction: Real,
+    returning: bool,
 ) -> Option<Vec<Feature>> {
     let wheel = Wheel {
         c: pose.translation,
@@ -521,7 +543,7 @@ fn grid_features(
         for j in 0..nj {
             reached[j * MAX_SPAN..j * MAX_SPAN + ni].fill(Real::INFINITY);
         }
-        patch_features(hf, patch, reached, &wheel, prediction)
+        patch_features(hf, patch, reached, &wheel, prediction, returning)
     })
 }
 
@@ -546,7 +568,14 @@ fn patch_features(
     reached: &mut [Real; MAX_SPAN * MAX_SPAN],
     wheel: &Wheel,
     prediction: Real,
+    returning: bool,
 ) -> Option<Vec<Feature>> {
+    // Vertices and edges deeper than this (negative: a gap) must be reached.
+    let deeper = if returning {
+        -RETURN_GAP_M
+    } else {
+        UNCOVERED_DEPTH_M
+    };
     let (dx, dz) = (hf.cell_width(), hf.cell_height());
     let rows = hf.nrows() + 1;
     let mut out = Vec::with_capacity(8);
@@ -625,7 +654,7 @@ fn patch_features(
                     continue;
                 };
                 let bound = wheel.edge_depth_bound(&span);
-                if bound > UNCOVERED_DEPTH_M {
+                if bound > deeper {
                     deep_edges[n_deep.min(DEEP_EDGES - 1)] = (bound, a, b, ends);
                     n_deep += 1;
                 }
@@ -643,7 +672,7 @@ fn patch_features(
                 if strict_summit(p00, n, around) {
                     emit(VERTEX_TAG | vid, n, [t; 2], 1, &[k]);
                 }
-                if t.dist < -UNCOVERED_DEPTH_M {
+                if t.dist < -deeper {
                     inside[n_inside.min(DEEP_VERTICES - 1)] = (t.dist, k);
                     n_inside += 1;
                 }
@@ -663,7 +692,7 @@ fn patch_features(
             let r = reached[e0].min(reached[e1]);
             r > -bound + UNCOVERED_DEPTH_M && {
                 let depth = wheel.edge_depth(a, b);
-                depth > UNCOVERED_DEPTH_M && r > -depth + UNCOVERED_DEPTH_M
+                depth > deeper && r > -depth + UNCOVERED_DEPTH_M
             }
         });
     (!uncovered).then_some(out)
@@ -1093,7 +1122,8 @@ mod completeness {
     }
 
     #[test]
-    fn every_penetration_of_a_type_2_grid_is_reached_or_left_to_parry() {
+    fn every_penetration_of_a_type_2_grid_is_reached_or_left_to_parry_and_parry_keeps_near_misses()
+    {
         let mut t = rover_config::LaunchConfig::default().terrain;
         t.kind = rover_config::TerrainKind::Type2;
         let terrain = crate::terrain::Terrain::from_config(&t).unwrap();
@@ -1101,7 +1131,7 @@ mod completeness {
         let hf = col.shape().as_heightfield().unwrap();
         let cyl = Cylinder::new(0.025, 0.075);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let (mut checked, mut left) = (0, 0);
+        let (mut checked, mut left, mut kept) = (0, 0, 0);
         while checked < 300 {
             let (x, z) = (rng.random_range(-2.0..2.0), rng.random_range(-0.8..0.8));
             let yaw: Real = rng.random_range(0.0..std::f32::consts::TAU);
@@ -1130,8 +1160,14 @@ mod completeness {
                 continue;
             }
             checked += 1;
-            match grid_features(hf, &cyl, &pose, 0.005) {
-                None => left += 1,
+            // A wheel coming back from parry is held to the stricter check.
+            let back = grid_features(hf, &cyl, &pose, 0.005, true);
+            match grid_features(hf, &cyl, &pose, 0.005, false) {
+                None => {
+                    left += 1;
+                    assert!(back.is_none(), "looser coming back at {pose:?}");
+                }
+                Some(_) if back.is_none() => kept += 1,
                 Some(f) => {
                     let ours = f
                         .iter()
@@ -1148,5 +1184,8 @@ mod completeness {
             left < checked / 4,
             "{left} of {checked} poses left to parry"
         );
+        // Some poses pass the check but would keep a wheel already left to parry there (90 of
+        // these 300, sunk up to 4 mm at up to 20° of camber; ~1% of a drive's wheel steps).
+        assert!(kept > 0, "no pose of {checked} kept");
     }
 }
