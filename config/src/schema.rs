@@ -72,6 +72,10 @@ pub struct Stack {
     /// With 1 the simulator steps period k while the stack computes tick k's command, so both
     /// run at once, at the price of one control period of actuation latency.
     pub command_delay_ticks: u32,
+    /// Lockstep: how long (wall µs) the simulator checks for the tick's motor command before it
+    /// sleeps on its arrival (0 = sleep at once). Waking a sleeping core of a VM costs ~20 µs
+    /// per tick; the spin is skipped when the simulator may run on one CPU only.
+    pub lockstep_spin_us: f64,
 }
 
 impl Default for Stack {
@@ -87,6 +91,7 @@ impl Default for Stack {
             lockstep_timeout_ms: 100.0,
             startup_timeout_s: 20.0,
             command_delay_ticks: 0,
+            lockstep_spin_us: 200.0,
         }
     }
 }
@@ -816,6 +821,7 @@ impl LaunchConfig {
             0.0,
             1.0,
         )?;
+        range("stack.lockstep_spin_us", s.lockstep_spin_us, 0.0, 10_000.0)?;
 
         for (i, p) in self.processes.iter().enumerate() {
             if !PROCESS_NAMES.contains(&p.name.as_str()) {

@@ -24,6 +24,12 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     let wait = 4 * ctx.timeout();
     let mut metronome = (!ctx.lockstep()).then(|| Metronome::new(ctx.period()));
     let delayed = ctx.lockstep() && ctx.cfg.stack.command_delay_ticks > 0;
+    if ctx.lockstep() && rover_runtime::allowed_cpus().len() > 1 {
+        // The command comes ~0.1 ms after the sample: catch it without waking a sleeping core.
+        motors_in.set_spin(Duration::from_secs_f64(
+            ctx.cfg.stack.lockstep_spin_us * 1e-6,
+        ));
+    }
     // Delayed commands: the command that acts over the coming period (`None` until tick 0's
     // command is waited for, then whatever arrived in time: a miss brakes as the watchdog does).
     let mut pending: Option<Option<HwMotors>> = None;

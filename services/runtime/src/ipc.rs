@@ -207,6 +207,7 @@ impl Runtime {
             listener,
             buffer,
             latest: None,
+            spin: Duration::ZERO,
         })
     }
 
@@ -301,6 +302,7 @@ pub struct Input<T: Payload> {
     listener: Option<Listener<StackService>>,
     buffer: usize,
     latest: Option<T>,
+    spin: Duration,
 }
 
 impl<T: Payload> Debug for Input<T> {
@@ -346,19 +348,35 @@ impl<T: Payload> Input<T> {
         Ok(self.latest)
     }
 
+    /// Makes [`Input::wait`] check for a sample for up to `spin` before it sleeps on the event:
+    /// for a waiter whose core has nothing else to do, when the sample is due soon.
+    pub fn set_spin(&mut self, spin: Duration) {
+        self.spin = spin;
+    }
+
     /// The newest sample received so far, without receiving.
     pub fn cached(&self) -> Option<T> {
         self.latest
     }
 
-    /// Waits for a sample or the timeout; event-driven (no polling). Returns at once when a
-    /// sample is already waiting.
+    /// Waits for a sample or the timeout, woken by its event (with [`Input::set_spin`], after
+    /// checking for it that long first). Returns at once when a sample is already waiting.
     pub fn wait(&mut self, timeout: Duration) -> Result<Wake, RuntimeError> {
         if terminating() {
             return Ok(Wake::Terminate);
         }
         if self.has_samples()? {
             return Ok(Wake::Input);
+        }
+        if !self.spin.is_zero() {
+            let t0 = Instant::now();
+            let spin = self.spin.min(timeout);
+            while t0.elapsed() < spin {
+                std::hint::spin_loop();
+                if self.has_samples()? {
+                    return Ok(Wake::Input);
+                }
+            }
         }
         let Some(listener) = &self.listener else {
             return Err(RuntimeError::Port {

@@ -105,3 +105,35 @@ fn a_full_reader_keeps_the_newest_samples_and_says_how_many_it_holds() {
     }
     cleanup_run(&prefix);
 }
+
+/// A wait with a spin sees a sample that arrives while it spins, without a wake-up: a reader
+/// has none, so only the spin can return it.
+#[test]
+fn a_spinning_wait_takes_a_sample_that_arrives_while_it_spins() {
+    let prefix = format!("rt_spin_{}", std::process::id());
+    {
+        let b = Runtime::new(&prefix, "consumer").unwrap();
+        let mut inp = b.reader::<State>(&STATE, 4).unwrap();
+        inp.set_spin(Duration::from_secs(10));
+        let (done, finished) = std::sync::mpsc::channel::<()>();
+        std::thread::scope(|s| {
+            let prefix = &prefix;
+            s.spawn(move || {
+                let a = Runtime::new(prefix, "producer").unwrap();
+                let out = a.output::<State>(&STATE).unwrap();
+                std::thread::sleep(Duration::from_millis(5));
+                out.publish(&state(7)).unwrap();
+                // Samples vanish with their publisher: stay until the consumer has it.
+                let _ = finished.recv_timeout(Duration::from_secs(20));
+            });
+            assert_eq!(inp.wait(Duration::from_secs(15)).unwrap(), Wake::Input);
+            assert_eq!(inp.take().unwrap().unwrap().header.tick, 7);
+            done.send(()).unwrap();
+        });
+        // Nothing more comes: the spin ends at the timeout and the listener reports it.
+        let mut idle = b.input::<State>(&STATE).unwrap();
+        idle.set_spin(Duration::from_millis(1));
+        assert_eq!(idle.wait(Duration::from_millis(3)).unwrap(), Wake::Timeout);
+    }
+    cleanup_run(&prefix);
+}
