@@ -22,11 +22,10 @@
 //! rim's edge that is no summit, or a step's wall against a flat side, touch through no face,
 //! convex edge or summit. So every step checks that each grid vertex and edge lying more than
 //! [`UNCOVERED_DEPTH_M`] inside the wheel is reached, as deep, by a contact found at one of
-//! its faces, edges or itself; if one is not, that wheel's contacts for this step are parry's,
-//! warm-started from parry's own of the step before when that was parry's too. Such a wheel
-//! comes back only once everything of the grid within [`RETURN_GAP_M`] of it is reached (in all
-//! about 2% of a type-2 drive's wheel steps are parry's). A test checks on random wheel poses
-//! over a type-2 grid that no penetration deeper than 0.5 mm goes unreached otherwise.
+//! its faces, edges or itself; if one is not, that wheel's contacts are parry's, warm-started
+//! from parry's own of the step before when that was parry's too, until that spot is
+//! [`RETURN_GAP_M`] away or reached (in all ~2% of a type-2 drive's wheel steps). A test checks on random wheel poses over a
+//! type-2 grid that no penetration deeper than 0.5 mm goes unreached otherwise.
 //!
 //! The contacts of the next step can be found ahead of it ([`Prefetched`]): the simulator process
 //! does so while it waits for the motor command, and the step only copies them.
@@ -59,13 +58,16 @@ pub const EXACT_CONTACTS: u32 = 0x5748_4c31;
 /// A grid vertex or edge this deep inside a wheel must be reached by one of the contacts found
 /// at it, else the wheel is left to parry (m).
 pub const UNCOVERED_DEPTH_M: Real = 2e-4;
-/// A wheel left to parry comes back only when every grid vertex and edge closer to it than this
-/// (gap, m) is reached by a contact at one of its features within [`UNCOVERED_DEPTH_M`]. Under
-/// parry's contacts the spot that sent it there carries load without cutting in; coming back as
-/// soon as nothing cut in let the wheel sink into it again at once, switching between the two
-/// every two or three steps (and drifting 1–2 mm in 2 s at rest). 2 mm keeps ~1% more of a
-/// type-2 drive's wheel steps with parry; 5 mm kept 12%.
+/// A wheel left to parry for a grid vertex or edge its contacts did not reach comes back only
+/// once that spot is this far from it (gap, m) or reached: under parry's contacts the spot
+/// carries load without cutting in, and coming back at once let the wheel sink into it again,
+/// switching between the two every two or three steps and drifting 1–2 mm in 2 s at rest.
 pub const RETURN_GAP_M: Real = 2e-3;
+/// `user_data` of the manifolds of a wheel left to parry for a spot: this bit and the spot
+/// (a grid vertex `vertex`, or an edge [`SPOT_EDGE`]` | 3·vertex + kind`).
+const PARRY_SPOT_TAG: u32 = 1 << 31;
+/// Spot ids of edges.
+const SPOT_EDGE: u32 = 1 << 29;
 /// Grid vertices inside a wheel deeper than [`UNCOVERED_DEPTH_M`] checked per step; more leave
 /// the wheel to parry.
 const DEEP_VERTICES: usize = 32;
@@ -94,7 +96,7 @@ pub fn dispatcher(
 /// passes (bits), which side is the wheel, and the two shapes (addresses).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Key {
-    returning: bool,
+    watch: Option<u32>,
     pose: [u32; 7],
     prediction: u32,
     flipped: bool,
@@ -103,7 +105,7 @@ struct Key {
 
 impl Key {
     fn new(
-        returning: bool,
+        watch: Option<u32>,
         pos12: &Pose,
         prediction: Real,
         flipped: bool,
@@ -112,7 +114,7 @@ impl Key {
     ) -> Self {
         let (t, r) = (pos12.translation, pos12.rotation);
         Self {
-            returning,
+            watch,
             pose: [t.x, t.y, t.z, r.x, r.y, r.z, r.w].map(Real::to_bits),
             prediction: prediction.to_bits(),
             flipped,
@@ -129,7 +131,7 @@ impl Key {
 /// the same inputs by the same code: prefetching changes the speed, never the contacts.
 #[derive(Debug, Default)]
 pub struct Prefetched {
-    entries: Mutex<Vec<(Key, Option<Vec<Feature>>)>>,
+    entries: Mutex<Vec<(Key, Found)>>,
     hits: AtomicU64,
     misses: AtomicU64,
 }
@@ -154,12 +156,11 @@ impl Prefetched {
                     continue;
                 };
                 let pos12 = co1.position().inv_mul(co2.position());
-                let returning = left_to_parry(pair.manifolds());
+                let watch = parry_spot(pair.manifolds());
                 if let Some((key, hf, cyl, pose)) =
-                    wheel_pair(returning, &pos12, co1.shape(), co2.shape(), prediction)
+                    wheel_pair(watch, &pos12, co1.shape(), co2.shape(), prediction)
                 {
-                    let found = grid_features(hf, cyl, &pose, prediction, returning);
-                    entries.push((key, found));
+                    entries.push((key, grid_features(hf, cyl, &pose, prediction, watch)));
                 }
             }
         }
@@ -173,7 +174,7 @@ impl Prefetched {
         )
     }
 
-    fn take(&self, key: &Key) -> Option<Option<Vec<Feature>>> {
+    fn take(&self, key: &Key) -> Option<Found> {
         let mut entries = self.lock();
         let found = entries.iter().position(|(k, _)| k == key);
         let counter = if found.is_some() {
@@ -185,7 +186,7 @@ impl Prefetched {
         found.map(|i| entries.swap_remove(i).1)
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, Vec<(Key, Option<Vec<Feature>>)>> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Vec<(Key, Found)>> {
         // A panic while holding the lock leaves a valid Vec: keep using it.
         self.entries.lock().unwrap_or_else(|e| e.into_inner())
     }
@@ -194,7 +195,7 @@ impl Prefetched {
 /// The grid, the wheel and the wheel's pose in the grid's frame, if `g1`–`g2` is a wheel on a
 /// heightfield (either order).
 fn wheel_pair<'a>(
-    returning: bool,
+    watch: Option<u32>,
     pos12: &Pose,
     g1: &'a dyn Shape,
     g2: &'a dyn Shape,
@@ -202,13 +203,13 @@ fn wheel_pair<'a>(
 ) -> Option<(Key, &'a HeightField, &'a Cylinder, Pose)> {
     if let (Some(hf), Some(cyl)) = (g1.as_heightfield(), g2.as_cylinder()) {
         Some((
-            Key::new(returning, pos12, prediction, false, hf, cyl),
+            Key::new(watch, pos12, prediction, false, hf, cyl),
             hf,
             cyl,
             *pos12,
         ))
     } else if let (Some(cyl), Some(hf)) = (g1.as_cylinder(), g2.as_heightfield()) {
-        let key = Key::new(returning, pos12, prediction, true, hf, cyl);
+        let key = Key::new(watch, pos12, prediction, true, hf, cyl);
         Some((key, hf, cyl, pos12.inverse()))
     } else {
         None
@@ -289,24 +290,32 @@ impl PersistentQueryDispatcher<ContactManifoldData, ContactData> for WheelGround
         manifolds: &mut Vec<ContactManifold>,
         workspace: &mut Option<ContactManifoldsWorkspace>,
     ) -> Result<(), Unsupported> {
-        let returning = left_to_parry(manifolds);
-        let Some((key, hf, cyl, pose)) = wheel_pair(returning, pos12, g1, g2, prediction) else {
+        let watch = parry_spot(manifolds);
+        let Some((key, hf, cyl, pose)) = wheel_pair(watch, pos12, g1, g2, prediction) else {
             return Err(Unsupported);
         };
         let got = self
             .prefetched
             .take(&key)
-            .unwrap_or_else(|| grid_features(hf, cyl, &pose, prediction, returning));
-        let Some(features) = got else {
-            // parry indexes its manifolds through its workspace: hand it over empty when the
-            // manifolds are ours, as its own from the step before when that was parry's too
-            // (so its contacts warm-start, and a wheel left to parry for several steps does not
-            // restart its contacts from zero impulse every step).
-            if !returning {
-                manifolds.clear();
-                *workspace = None;
+            .unwrap_or_else(|| grid_features(hf, cyl, &pose, prediction, watch));
+        let features = match got {
+            Ok(features) => features,
+            Err(spot) => {
+                // parry indexes its manifolds through its workspace: hand it over empty when
+                // the manifolds are ours, as its own from the step before when that was
+                // parry's too (so its contacts warm-start).
+                if !left_to_parry(manifolds) {
+                    manifolds.clear();
+                    *workspace = None;
+                }
+                DefaultQueryDispatcher
+                    .contact_manifolds(pos12, g1, g2, prediction, manifolds, workspace)?;
+                let tag = spot.map_or(0, |s| PARRY_SPOT_TAG | s);
+                for m in manifolds.iter_mut() {
+                    m.data.user_data = tag;
+                }
+                return Ok(());
             }
-            return Err(Unsupported);
         };
         *workspace = None;
         let mut m = Manifolds {
@@ -340,6 +349,16 @@ impl PersistentQueryDispatcher<ContactManifoldData, ContactData> for WheelGround
 fn left_to_parry(manifolds: &[ContactManifold]) -> bool {
     !manifolds.is_empty() && manifolds.iter().all(|m| m.data.user_data != EXACT_CONTACTS)
 }
+
+/// The spot a wheel was left to parry for, if its manifolds are parry's and carry one.
+fn parry_spot(manifolds: &[ContactManifold]) -> Option<u32> {
+    let tag = manifolds.first()?.data.user_data;
+    (tag != EXACT_CONTACTS && tag & PARRY_SPOT_TAG != 0).then_some(tag & !PARRY_SPOT_TAG)
+}
+
+/// A wheel's contact sets on a grid, or why it is left to parry: the vertex or edge they missed
+/// (`None`: the grid is parry's here).
+type Found = Result<Vec<Feature>, Option<u32>>;
 
 /// One contact set of a wheel on a grid: its manifold's subshape id (its feature), normal
 /// (heightfield frame) and points.
@@ -516,16 +535,17 @@ fn strict_summit(p: Vector, n: Vector, others: impl IntoIterator<Item = Option<V
 }
 
 /// The contact sets of a wheel (`pose`: cylinder in the heightfield's frame) on a grid, in the
-/// order their manifolds are built; `None` for grids left to parry, and when the grid cuts into
-/// the wheel somewhere these contacts do not reach (module docs), or, for a wheel `returning`
-/// from parry, comes closer than [`RETURN_GAP_M`] where they do not reach.
+/// order their manifolds are built. `Err(Some(spot))` when the grid cuts into the wheel at a
+/// vertex or edge these contacts do not reach (module docs), or when the `watch`ed spot a wheel
+/// was left to parry for is still closer than [`RETURN_GAP_M`] and unreached; `Err(None)` for
+/// grids left to parry.
 fn grid_features(
     hf: &HeightField,
     cyl: &Cylinder,
     pose: &Pose,
     prediction: Real,
-    returning: bool,
-) -> Option<Vec<Feature>> {
+    watch: Option<u32>,
+) -> Found {
     let wheel = Wheel {
         c: pose.translation,
         a: (pose.rotation * Vector::Y).normalize(),
@@ -537,13 +557,13 @@ fn grid_features(
         let mut scratch = scratch.borrow_mut();
         let Scratch { patch, reached } = &mut **scratch;
         if !patch.fill(hf, &aabb, &wheel) {
-            return None;
+            return Err(None);
         }
         let (ni, nj) = patch.size;
         for j in 0..nj {
             reached[j * MAX_SPAN..j * MAX_SPAN + ni].fill(Real::INFINITY);
         }
-        patch_features(hf, patch, reached, &wheel, prediction, returning)
+        patch_features(hf, patch, reached, &wheel, prediction, watch)
     })
 }
 
@@ -568,21 +588,15 @@ fn patch_features(
     reached: &mut [Real; MAX_SPAN * MAX_SPAN],
     wheel: &Wheel,
     prediction: Real,
-    returning: bool,
-) -> Option<Vec<Feature>> {
-    // Vertices and edges deeper than this (negative: a gap) must be reached.
-    let deeper = if returning {
-        -RETURN_GAP_M
-    } else {
-        UNCOVERED_DEPTH_M
-    };
+    watch: Option<u32>,
+) -> Found {
     let (dx, dz) = (hf.cell_width(), hf.cell_height());
     let rows = hf.nrows() + 1;
     let mut out = Vec::with_capacity(8);
     // Vertices inside the wheel, and how deep.
-    let mut inside = [(0.0, 0usize); DEEP_VERTICES];
+    let mut inside = [(0.0, 0usize, 0u32); DEEP_VERTICES];
     let mut n_inside = 0;
-    let mut deep_edges = [(0.0, Vector::ZERO, Vector::ZERO, [0usize; 2]); DEEP_EDGES];
+    let mut deep_edges = [(0.0, Vector::ZERO, Vector::ZERO, [0usize; 2], 0u32); DEEP_EDGES];
     let mut n_deep = 0;
     let mut emit = |subshape, n, touches: [Touch; 2], count: usize, corners: &[usize]| {
         let depth = touches[..count]
@@ -654,8 +668,9 @@ fn patch_features(
                     continue;
                 };
                 let bound = wheel.edge_depth_bound(&span);
-                if bound > deeper {
-                    deep_edges[n_deep.min(DEEP_EDGES - 1)] = (bound, a, b, ends);
+                if bound > UNCOVERED_DEPTH_M {
+                    let spot = SPOT_EDGE | (3 * vid + kind as u32);
+                    deep_edges[n_deep.min(DEEP_EDGES - 1)] = (bound, a, b, ends, spot);
                     n_deep += 1;
                 }
                 let Some((n, t, count)) = wheel.on_edge(&span, prediction) else {
@@ -672,8 +687,8 @@ fn patch_features(
                 if strict_summit(p00, n, around) {
                     emit(VERTEX_TAG | vid, n, [t; 2], 1, &[k]);
                 }
-                if t.dist < -deeper {
-                    inside[n_inside.min(DEEP_VERTICES - 1)] = (t.dist, k);
+                if t.dist < -UNCOVERED_DEPTH_M {
+                    inside[n_inside.min(DEEP_VERTICES - 1)] = (t.dist, k, vid);
                     n_inside += 1;
                 }
             }
@@ -682,20 +697,72 @@ fn patch_features(
     // A vertex inside the wheel that no contact at its faces, edges or itself reaches (a step's
     // corner beside a bump, the flat side against a wall): the faces, edges and summits above
     // do not cover it, so this wheel is left to parry for this step.
-    let uncovered = n_deep > DEEP_EDGES
-        || n_inside > DEEP_VERTICES
-        || inside[..n_inside]
-            .iter()
-            .any(|&(d, k)| reached[k] > d + UNCOVERED_DEPTH_M)
-        || deep_edges[..n_deep].iter().any(|&(bound, a, b, [e0, e1])| {
-            // Reached as deep as the edge can reach: covered without finding its depth.
-            let r = reached[e0].min(reached[e1]);
-            r > -bound + UNCOVERED_DEPTH_M && {
-                let depth = wheel.edge_depth(a, b);
-                depth > deeper && r > -depth + UNCOVERED_DEPTH_M
+    if n_deep > DEEP_EDGES || n_inside > DEEP_VERTICES {
+        return Err(None);
+    }
+    let missed = |depth: Real, reached: Real| reached > -depth + UNCOVERED_DEPTH_M;
+    for &(d, k, spot) in &inside[..n_inside] {
+        if missed(-d, reached[k]) {
+            return Err(Some(spot));
+        }
+    }
+    for &(bound, a, b, [e0, e1], spot) in &deep_edges[..n_deep] {
+        // Reached as deep as the edge can reach: covered without finding its depth.
+        let r = reached[e0].min(reached[e1]);
+        if r > -bound + UNCOVERED_DEPTH_M {
+            let depth = wheel.edge_depth(a, b);
+            if depth > UNCOVERED_DEPTH_M && missed(depth, r) {
+                return Err(Some(spot));
             }
-        });
-    (!uncovered).then_some(out)
+        }
+    }
+    match watch {
+        Some(spot) if !spot_clear(g, reached, wheel, rows, spot, prediction) => Err(Some(spot)),
+        _ => Ok(out),
+    }
+}
+
+/// Whether the grid vertex or edge `spot` is farther than [`RETURN_GAP_M`] from the wheel, or
+/// reached as deep by a contact at one of its features (`reached`, per patch vertex).
+fn spot_clear(
+    g: &Patch,
+    reached: &[Real; MAX_SPAN * MAX_SPAN],
+    wheel: &Wheel,
+    rows: usize,
+    spot: u32,
+    prediction: Real,
+) -> bool {
+    let id = (spot & !SPOT_EDGE) as usize;
+    let (vid, kind) = if spot & SPOT_EDGE != 0 {
+        (id / 3, Some(id % 3))
+    } else {
+        (id, None)
+    };
+    let (i, j) = (
+        (vid % rows) as isize - g.origin.0 as isize,
+        (vid / rows) as isize - g.origin.1 as isize,
+    );
+    let k = |i: isize, j: isize| i as usize + j as usize * MAX_SPAN;
+    let (Some(p), true) = (g.at(i, j), i >= 0 && j >= 0) else {
+        return true; // Outside the wheel's patch: far away.
+    };
+    let Some(kind) = kind else {
+        return match wheel.on_point(p, prediction) {
+            Some((_, t)) => t.dist > RETURN_GAP_M || reached[k(i, j)] <= t.dist + UNCOVERED_DEPTH_M,
+            None => true,
+        };
+    };
+    let ((ai, aj), (bi, bj)) = match kind {
+        0 => ((i, j), (i + 1, j)),
+        1 => ((i, j), (i, j + 1)),
+        _ => ((i + 1, j), (i, j + 1)),
+    };
+    let (Some(a), Some(b)) = (g.at(ai, aj), g.at(bi, bj)) else {
+        return true;
+    };
+    let depth = wheel.edge_depth(a, b);
+    let r = reached[k(ai, aj)].min(reached[k(bi, bj)]);
+    depth < -RETURN_GAP_M || r <= -depth + UNCOVERED_DEPTH_M
 }
 
 /// The touches among `first` and `second` that lie within `prediction`, in that order, and their
@@ -965,6 +1032,21 @@ impl Wheel {
 mod tests {
     use super::*;
 
+    #[test]
+    fn the_spot_a_wheel_was_left_to_parry_for_rides_on_its_manifolds() {
+        let mut m = vec![ContactManifold::default()];
+        m[0].data.user_data = PARRY_SPOT_TAG | SPOT_EDGE | 123;
+        assert_eq!(parry_spot(&m), Some(SPOT_EDGE | 123));
+        m[0].data.user_data = PARRY_SPOT_TAG | 77;
+        assert_eq!(parry_spot(&m), Some(77));
+        // Ours, and parry's without a spot (a grid left to parry), carry none.
+        m[0].data.user_data = EXACT_CONTACTS;
+        assert_eq!(parry_spot(&m), None);
+        m[0].data.user_data = 0;
+        assert_eq!(parry_spot(&m), None);
+        assert_eq!(parry_spot(&[]), None);
+    }
+
     /// The rim contact of the ground edge `q0`–`q1` within 5 mm, as the grid finds it.
     fn edge_contact(w: &Wheel, q0: Vector, q1: Vector) -> Option<(Vector, [Touch; 2], usize)> {
         w.edge_span(q0, q1).and_then(|e| w.on_edge(&e, 0.005))
@@ -1122,8 +1204,7 @@ mod completeness {
     }
 
     #[test]
-    fn every_penetration_of_a_type_2_grid_is_reached_or_left_to_parry_and_parry_keeps_near_misses()
-    {
+    fn every_penetration_of_a_type_2_grid_is_reached_or_left_to_parry() {
         let mut t = rover_config::LaunchConfig::default().terrain;
         t.kind = rover_config::TerrainKind::Type2;
         let terrain = crate::terrain::Terrain::from_config(&t).unwrap();
@@ -1131,7 +1212,7 @@ mod completeness {
         let hf = col.shape().as_heightfield().unwrap();
         let cyl = Cylinder::new(0.025, 0.075);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let (mut checked, mut left, mut kept) = (0, 0, 0);
+        let (mut checked, mut left, mut watched_spots) = (0, 0, 0);
         while checked < 300 {
             let (x, z) = (rng.random_range(-2.0..2.0), rng.random_range(-0.8..0.8));
             let yaw: Real = rng.random_range(0.0..std::f32::consts::TAU);
@@ -1160,15 +1241,32 @@ mod completeness {
                 continue;
             }
             checked += 1;
-            // A wheel coming back from parry is held to the stricter check.
-            let back = grid_features(hf, &cyl, &pose, 0.005, true);
-            match grid_features(hf, &cyl, &pose, 0.005, false) {
-                None => {
+            match grid_features(hf, &cyl, &pose, 0.005, None) {
+                Err(spot) => {
                     left += 1;
-                    assert!(back.is_none(), "looser coming back at {pose:?}");
+                    if let Some(spot) = spot {
+                        // A wheel left to parry for that spot stays while it is close, and is
+                        // let go once the wheel is clear of it.
+                        let watched = grid_features(hf, &cyl, &pose, 0.005, Some(spot));
+                        assert!(watched.is_err(), "let go at {pose:?}");
+                        let mut away = pose;
+                        away.translation.y += 0.1;
+                        let cleared = grid_features(hf, &cyl, &away, 0.005, Some(spot));
+                        assert_ne!(cleared.err(), Some(Some(spot)), "kept at {away:?}");
+                        // Lifted until its own contacts cover it again, the spot is still
+                        // within RETURN_GAP_M: usually that keeps the wheel with parry.
+                        let mut up = pose;
+                        for _ in 0..15 {
+                            up.translation.y += 1e-4;
+                            if grid_features(hf, &cyl, &up, 0.005, None).is_ok() {
+                                let kept = grid_features(hf, &cyl, &up, 0.005, Some(spot));
+                                watched_spots += usize::from(kept.is_err());
+                                break;
+                            }
+                        }
+                    }
                 }
-                Some(_) if back.is_none() => kept += 1,
-                Some(f) => {
+                Ok(f) => {
                     let ours = f
                         .iter()
                         .flat_map(|f| f.touches[..f.count].iter().map(|t| -t.dist))
@@ -1184,8 +1282,6 @@ mod completeness {
             left < checked / 4,
             "{left} of {checked} poses left to parry"
         );
-        // Some poses pass the check but would keep a wheel already left to parry there (90 of
-        // these 300, sunk up to 4 mm at up to 20° of camber; ~1% of a drive's wheel steps).
-        assert!(kept > 0, "no pose of {checked} kept");
+        assert!(watched_spots > 0, "no wheel kept with parry by its spot");
     }
 }
