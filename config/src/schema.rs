@@ -695,7 +695,7 @@ impl Default for Sim {
         Self {
             solver_iterations: 6,
             pgs_iterations: 16,
-            stabilization_iterations: 8,
+            stabilization_iterations: 6,
             settle_s: 1.0,
             start_xy_m: [0.0, 0.0],
             start_yaw_deg: 0.0,

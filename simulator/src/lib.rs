@@ -74,15 +74,17 @@
 //!   The wheel joints carry no motor except while the watchdog brakes.
 //! - **Step and iterations**: one physics step is `1/stack.physics_hz` with
 //!   `sim.solver_iterations` rapier substeps, each of `sim.pgs_iterations` constraint and
-//!   `sim.stabilization_iterations` position-correction passes; default 100 Hz / 6 / 16 / 8, one
+//!   `sim.stabilization_iterations` position-correction passes; default 100 Hz / 6 / 16 / 6, one
 //!   step per control tick (a step's contact and constraint setup is paid once per tick). The
 //!   total slip S (eq. 9) of a 2 m type-1 run converges at every setting tried
-//!   (`examples/settings.rs`, seed 1: 0.999 m at the default, 0.992 m at twice the rate; the test
-//!   suite asserts < 5 % for halving the step). What chose the passes is statics: under a purely
-//!   viscous brake a braked rover at rest crept at a speed set by the substep and the passes
-//!   (3.8 mm/s at 300 Hz / 4 with one pass, 0.17 mm/s at the default; the holding brake below
-//!   leaves none at any setting tried), and `rover validate-model` poses must move < 1 mm in
-//!   2 s under the optimiser's torques (5 substeps, or 8 of 8+8 passes, fail).
+//!   (`examples/settings.rs`, seed 1: 0.999 m at the default, 0.988 m at twice the rate; the test
+//!   suite asserts < 5 % for halving the step). What chooses the passes is statics: `rover
+//!   validate-model` poses must move < 1 mm in 2 s under the optimiser's torques, on 100-pose
+//!   sets too: the default passes eight of nine seeds (seed 7 fails on two poses, one of them
+//!   the physics' as much with parry's contacts), 16 / 8 did no better, 12 / 8 and 5 substeps
+//!   failed on two of the first six at poses the default holds. A braked rover no
+//!   longer creeps at any setting tried (the holding brake below; a purely viscous one crept
+//!   0.17 mm/s at 16 / 8).
 //! - **Ground shapes**: flat ground and slopes are exact half-spaces (parry's half-space vs
 //!   cylinder contact is analytic: the rim line, no GJK); profiles are triangle strips through
 //!   their vertices; 3D terrains are heightfields. `FIX_INTERNAL_EDGES` on meshes/heightfields.
@@ -90,8 +92,9 @@
 //!   rim–vertex contacts in place of parry's GJK against every triangle under a wheel (4.5×
 //!   faster on type 2; same validation errors and tactile accuracy). A wheel whose grid corners
 //!   or edges cut into it where none of these contacts reaches (a step's corner in the rim's
-//!   edge, a wall against a flat side) gets parry's contacts for that step (~2% of type-2 wheel
-//!   steps). The simulator process finds the next step's contacts while it waits for the motor
+//!   edge, a wall against a flat side) gets parry's contacts for that step, and keeps them until
+//!   that spot is 2 mm away or reached (~2% of type-2 wheel steps). The simulator
+//!   process finds the next step's contacts while it waits for the motor
 //!   command ([`Simulator::prefetch_contacts`]).
 //! - **Exact wheel contacts** ([`contact::WheelContactHook`]): parry's cylinder–triangle contacts
 //!   come from GJK on the curved rim, whose points are off by up to ~0.5° of arc; as solver lever
@@ -111,7 +114,7 @@
 //! - Only the wheels and the body box collide, and only with the terrain.
 //! - **Costs** (this 2-core machine, default config, varying with the machine's load): ≈ 250–320
 //!   µs per control tick on flat and type-1 ground (30–40× real time for the simulator alone),
-//!   ≈ 440–460 µs on type 2 at 2 cm spacing with [`wheel_ground`] (22×). See [`perf`] and
+//!   ≈ 410–420 µs on type 2 at 2 cm spacing with [`wheel_ground`] (24×). See [`perf`] and
 //!   `docs/PERFORMANCE.md`.
 //!
 //! # Tactile estimator
