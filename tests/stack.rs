@@ -193,10 +193,15 @@ fn delayed_commands_act_one_period_late_and_stay_deterministic() {
     }
     let (applied, cmd) = applied_and_commanded(&a);
     assert!(applied.len() > 100);
+    // Period 0 stays braked as the settling was: the brakes hold what they held at tick 0.
     assert!(
-        applied[1].iter().all(|m| m.abs() < 0.05),
-        "period 0 braked: {:?}",
         applied[1]
+            .iter()
+            .zip(&applied[0])
+            .all(|(m, settled)| (m - settled).abs() < 0.05),
+        "period 0 braked: {:?} after settling at {:?}",
+        applied[1],
+        applied[0]
     );
     for k in 1..applied.len() - 1 {
         assert!(
