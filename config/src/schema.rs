@@ -303,6 +303,11 @@ impl Rover {
             * self.fork_spring_lever_m
             * (self.fork_spring_precompression_m + self.fork_spring_lever_m * phi)
     }
+    /// The inertia one wheel sees when all six roll together (kg·m²): a sixth of the rover at
+    /// the wheel radius plus the wheel's own, a disc.
+    pub fn rolling_inertia_per_wheel(&self) -> f64 {
+        (self.total_mass() / 6.0 + 0.5 * self.wheel_mass_kg) * self.wheel_radius().powi(2)
+    }
     /// Total mass of the simulated rover.
     pub fn total_mass(&self) -> f64 {
         self.body_mass_kg

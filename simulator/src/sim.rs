@@ -799,13 +799,10 @@ impl Simulator {
 }
 
 /// Stiffness of a stopped braked wheel's hold (N·m/rad), `brake_gain²/(4J)`: critically damped
-/// by the brake's own damping, with J the inertia one wheel sees when all six roll together (a
-/// sixth of the rover at the wheel radius plus the wheel, a disc).
+/// by the brake's own damping, J being [`Rover::rolling_inertia_per_wheel`].
 fn brake_hold_stiffness(cfg: &LaunchConfig) -> f64 {
-    let r = &cfg.rover;
-    let j = (r.total_mass() / WHEELS as f64 + 0.5 * r.wheel_mass_kg) * r.wheel_radius().powi(2);
     let c = cfg.motor_driver.brake_gain;
-    let k = c * c / (4.0 * j);
+    let k = c * c / (4.0 * cfg.rover.rolling_inertia_per_wheel());
     if k.is_finite() && k > 0.0 { k } else { 0.0 }
 }
 

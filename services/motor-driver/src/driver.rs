@@ -60,9 +60,8 @@ fn finite_or(x: f64, d: f64) -> f64 {
 }
 
 /// The largest brake gain used (N·m per rad/s): `0.5·J/dt`, which halves a rolling rover's
-/// speed every control period; J is the inertia one wheel sees when all six roll together (a
-/// sixth of the rover's mass at the wheel radius, plus the wheel's own rotational inertia, a
-/// disc).
+/// speed every control period; J is the inertia one wheel sees when all six roll together
+/// ([`rover_config::Rover::rolling_inertia_per_wheel`]).
 ///
 /// Why a cap: the brake torque is computed from the wheel rate once per tick and held for the
 /// whole period. A sampled viscous brake `−k·ω` with `k·dt/J > 2` overshoots more each tick:
@@ -71,9 +70,7 @@ fn finite_or(x: f64, d: f64) -> f64 {
 /// of 5). Half the one-period (deadbeat) gain keeps a margin of four on the inertia, e.g. for a
 /// wheel carrying less than its share, and does not turn encoder quantisation into a limit cycle.
 pub fn deadbeat_brake_gain(cfg: &LaunchConfig) -> f64 {
-    let r = cfg.rover.wheel_radius();
-    let j = (cfg.rover.total_mass() / WHEELS as f64 + 0.5 * cfg.rover.wheel_mass_kg) * r * r;
-    let k = 0.5 * j / cfg.stack.control_dt();
+    let k = 0.5 * cfg.rover.rolling_inertia_per_wheel() / cfg.stack.control_dt();
     if k.is_finite() && k > 0.0 { k } else { 0.0 }
 }
 
