@@ -53,7 +53,8 @@ pub const VERTEX_TAG: u32 = 1 << 31;
 /// 2: the cell's diagonal).
 pub const EDGE_TAG: u32 = 1 << 30;
 /// `user_data` of the manifolds built here: their contacts are exact, the wheel hook leaves
-/// them alone (manifolds of wheels left to parry carry 0).
+/// them alone (manifolds of wheels left to parry carry 0 or [`PARRY_SPOT_TAG`] and a spot; the
+/// two tags differ in bit 31).
 pub const EXACT_CONTACTS: u32 = 0x5748_4c31;
 /// A grid vertex or edge this deep inside a wheel must be reached by one of the contacts found
 /// at it, else the wheel is left to parry (m).
@@ -353,7 +354,7 @@ fn left_to_parry(manifolds: &[ContactManifold]) -> bool {
 /// The spot a wheel was left to parry for, if its manifolds are parry's and carry one.
 fn parry_spot(manifolds: &[ContactManifold]) -> Option<u32> {
     let tag = manifolds.first()?.data.user_data;
-    (tag != EXACT_CONTACTS && tag & PARRY_SPOT_TAG != 0).then_some(tag & !PARRY_SPOT_TAG)
+    (tag & PARRY_SPOT_TAG != 0).then_some(tag & !PARRY_SPOT_TAG)
 }
 
 /// A wheel's contact sets on a grid, or why it is left to parry: the vertex or edge they missed
@@ -743,11 +744,9 @@ fn spot_clear(
         (vid / rows) as isize - g.origin.1 as isize,
     );
     let k = |i: isize, j: isize| i as usize + j as usize * MAX_SPAN;
-    let (Some(p), true) = (g.at(i, j), i >= 0 && j >= 0) else {
-        return true; // Outside the wheel's patch: far away.
-    };
+    // Outside the wheel's patch: far away.
     let Some(kind) = kind else {
-        return match wheel.on_point(p, prediction) {
+        return match g.at(i, j).and_then(|p| wheel.on_point(p, prediction)) {
             Some((_, t)) => t.dist > RETURN_GAP_M || reached[k(i, j)] <= t.dist + UNCOVERED_DEPTH_M,
             None => true,
         };
