@@ -79,7 +79,7 @@ fn closed_loop(cfg: &LaunchConfig) -> Vec<(SimTruth, State)> {
         conv.convert(&hw, dt, &mut sensors);
         est.update(&sensors, &mut state);
         out.push((truth, state));
-        if sim.finished() {
+        if sim.ended() {
             break;
         }
         let torques = opt.solve_sample(state.header, &state);

@@ -111,7 +111,8 @@ impl Stack {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum RestartPolicy {
-    /// Never restart; the run goes on without it (or ends, for the simulator).
+    /// Never restart: once it exits, the run ends (`aborted`) if the process is `required`,
+    /// and goes on without it otherwise.
     Never,
     /// Restart when it exits non-zero or by a signal.
     #[default]
@@ -150,6 +151,14 @@ pub struct ProcessEntry {
     /// itself on a machine with cores to spare.
     #[serde(default)]
     pub cpus: Vec<u32>,
+    /// A process alive but without progress (stopped, deadlocked, spinning) for this long is
+    /// killed and restarted by its policy, as a crash is (ms).
+    #[serde(default = "default_hang_timeout_ms")]
+    pub hang_timeout_ms: f64,
+    /// Whether the run needs it: once a required process is gone for good (out of restarts, or
+    /// exited with `restart = "never"`), the run ends `aborted`; without it the run goes on.
+    #[serde(default = "yes")]
+    pub required: bool,
 }
 
 fn yes() -> bool {
@@ -157,6 +166,11 @@ fn yes() -> bool {
 }
 fn default_max_restarts() -> u32 {
     5
+}
+/// Default of [`ProcessEntry::hang_timeout_ms`]: ten times the longest a process's loop waits
+/// between two signs of progress (100 ms).
+pub fn default_hang_timeout_ms() -> f64 {
+    1000.0
 }
 
 impl LaunchConfig {
@@ -173,6 +187,8 @@ impl LaunchConfig {
                         restart: RestartPolicy::OnFailure,
                         max_restarts: default_max_restarts(),
                         cpus: Vec::new(),
+                        hang_timeout_ms: default_hang_timeout_ms(),
+                        required: true,
                     }
                 } else {
                     self.processes
@@ -185,6 +201,8 @@ impl LaunchConfig {
                             restart: RestartPolicy::Never,
                             max_restarts: 0,
                             cpus: Vec::new(),
+                            hang_timeout_ms: default_hang_timeout_ms(),
+                            required: false,
                         })
                 }
             })
@@ -570,6 +588,10 @@ pub struct Estimator {
     pub contact_threshold: f64,
     /// Time constant of the speed estimate's low-pass (s).
     pub speed_tau_s: f64,
+    /// Consecutive steady samples (gravity-sized specific force, no rotation, speed agreeing
+    /// with the wheels) the estimate needs before it is valid: after the start, a restart, or a
+    /// gap in its input.
+    pub settle_samples: u32,
 }
 
 impl Default for Estimator {
@@ -578,6 +600,7 @@ impl Default for Estimator {
             attitude_tau_s: 0.5,
             contact_threshold: 0.02,
             speed_tau_s: 0.05,
+            settle_samples: 10,
         }
     }
 }
@@ -839,6 +862,12 @@ impl LaunchConfig {
                     ),
                 ));
             }
+            range(
+                &format!("process[{i}].hang_timeout_ms ({})", p.name),
+                p.hang_timeout_ms,
+                200.0,
+                600_000.0,
+            )?;
             if self.processes[..i].iter().any(|q| q.name == p.name) {
                 return Err((
                     format!("process[{i}].name"),
@@ -965,6 +994,12 @@ impl LaunchConfig {
         positive("estimator.attitude_tau_s", e.attitude_tau_s)?;
         range("estimator.contact_threshold", e.contact_threshold, 0.0, 1.0)?;
         positive("estimator.speed_tau_s", e.speed_tau_s)?;
+        if !(1..=1000).contains(&e.settle_samples) {
+            return Err((
+                "estimator.settle_samples".into(),
+                "must be in [1, 1000]".into(),
+            ));
+        }
 
         let m = &self.motor_driver;
         if m.deadline_periods == 0 {

@@ -5,8 +5,9 @@
 //! Each function is deterministic in `tick`.
 
 use shm_types::{
-    CommandStatus, ContactSource, ControlMode, DriverState, Header, HwMotors, HwSensors, SimTruth,
-    SolveStatus, Solver, State, TACTILE_SENSORS, Torques, WHEELS, WheelCmd, sensor_valid,
+    Actuation, CommandStatus, ContactSource, ControlMode, DriverState, EstimateStatus, Header,
+    HwMotors, HwSensors, RunEnd, SimTruth, SolveStatus, Solver, State, TACTILE_SENSORS, Torques,
+    WHEELS, WheelCmd, sensor_valid,
 };
 
 /// Control period of the samples (s): 100 Hz.
@@ -116,6 +117,8 @@ pub fn state(tick: u64) -> State {
         speed_mps: 0.1 + 0.004 * noise(tick, 35),
         valid: sensor_valid::ALL,
         rejected_wheels: u32::from(tick.is_multiple_of(23)),
+        status: EstimateStatus::Valid,
+        reserved: 0,
     }
 }
 
@@ -167,6 +170,7 @@ pub fn hw_motors(tick: u64) -> HwMotors {
         torque_nm: wheel_cmd(tick).torque_nm,
         command_tick: tick,
         missed_deadlines: 0,
+        safe_entries: 0,
     }
 }
 
@@ -211,7 +215,9 @@ pub fn sim_truth(tick: u64) -> SimTruth {
         applied_torque_nm: hw_motors(tick).torque_nm,
         motor_energy_j: tick as f64 * 1.1e-3,
         contact_mask: 0b11_1111,
-        finished: 0,
+        end: RunEnd::Running,
+        actuation: Actuation::Commanded,
+        reserved: 0,
         missed_commands: 0,
     }
 }

@@ -82,6 +82,8 @@ fn hand_state() -> State {
         speed_mps: 0.1,
         valid: sensor_valid::ALL,
         rejected_wheels: 2,
+        status: shm_types::EstimateStatus::Initialising,
+        reserved: 0,
     }
 }
 
@@ -126,6 +128,7 @@ fn hand_hw_motors(state: DriverState) -> HwMotors {
         torque_nm: [0.0, 0.0, 0.0, 0.0, 0.0, -0.7],
         command_tick: u64::MAX,
         missed_deadlines: 1,
+        safe_entries: 1,
     }
 }
 
@@ -154,7 +157,9 @@ fn hand_sim_truth() -> SimTruth {
         applied_torque_nm: [0.1; WHEELS],
         motor_energy_j: 0.5,
         contact_mask: 0b11_1111,
-        finished: 1,
+        end: shm_types::RunEnd::FellOff,
+        actuation: shm_types::Actuation::Watchdog,
+        reserved: 0,
         missed_commands: 0,
     }
 }
@@ -210,13 +215,12 @@ fn record_hand_values(path: &std::path::Path) -> BTreeMap<&'static str, Expected
     let cmds: Vec<_> = [
         (ControlMode::Torque, CommandStatus::Normal),
         (ControlMode::Speed, CommandStatus::Degraded),
-        (ControlMode::SpeedSync, CommandStatus::NoState),
+        (ControlMode::SpeedSync, CommandStatus::Hold),
     ]
     .iter()
     .map(|&(m, s)| hand_wheel_cmd(m, s))
     .collect();
     let motors: Vec<_> = [
-        DriverState::Idle,
         DriverState::Armed,
         DriverState::SafeZeroTorque,
         DriverState::SafeBrake,
@@ -241,7 +245,7 @@ fn record_hand_values(path: &std::path::Path) -> BTreeMap<&'static str, Expected
         &mut rec,
         &mut exp,
         STATE.name,
-        "rover.State.v1",
+        "rover.State.v2",
         &[hand_state()],
     );
     put(
@@ -255,25 +259,25 @@ fn record_hand_values(path: &std::path::Path) -> BTreeMap<&'static str, Expected
         &mut rec,
         &mut exp,
         WHEEL_CMD.name,
-        "rover.WheelCmd.v1",
+        "rover.WheelCmd.v2",
         &cmds,
     );
     put(
         &mut rec,
         &mut exp,
         HW_MOTORS.name,
-        "rover.HwMotors.v1",
+        "rover.HwMotors.v2",
         &motors,
     );
     put(
         &mut rec,
         &mut exp,
         SIM_TRUTH.name,
-        "rover.SimTruth.v1",
+        "rover.SimTruth.v2",
         &[hand_sim_truth()],
     );
     let recorded = rec.finish().unwrap();
-    assert_eq!(recorded.messages.values().sum::<u64>(), 17);
+    assert_eq!(recorded.messages.values().sum::<u64>(), 16);
     // The messages that held a NaN or an infinity, recorded as null.
     let non_finite: Vec<(&str, u64)> = recorded
         .non_finite
@@ -363,7 +367,7 @@ fn validate_recording(path: &std::path::Path) -> BTreeMap<String, usize> {
 fn every_message_validates_against_its_schema() {
     let path = temp_path("validate", "hand.mcap");
     record_hand_values(&path);
-    assert_eq!(validate_recording(&path).values().sum::<usize>(), 17);
+    assert_eq!(validate_recording(&path).values().sum::<usize>(), 16);
     // And the synthetic samples of a longer run.
     let path = temp_path("validate", "samples.mcap");
     recorder::throughput::all_topics(&path, Compression::Lz4, 16, 200).unwrap();
@@ -528,7 +532,7 @@ fn official_readers_accept_a_finished_file() {
     );
     let mut names: Vec<_> = summary.schemas.values().map(|s| s.name.clone()).collect();
     names.sort();
-    assert_eq!(names, ["rover.SimTruth.v1", "rover.State.v1"]);
+    assert_eq!(names, ["rover.SimTruth.v2", "rover.State.v2"]);
     for ch in summary.channels.values() {
         assert_eq!(ch.message_encoding, "json");
         let schema = ch.schema.as_ref().unwrap();

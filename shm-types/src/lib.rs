@@ -124,10 +124,23 @@ pub enum ContactSource {
     Nominal = 2,
 }
 
+/// Whether a [`State`] may be acted on.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.EstimateStatus.v1")]
+pub enum EstimateStatus {
+    /// The filters have not converged since the estimator (or its input) started or resumed:
+    /// nothing may drive on this state.
+    #[default]
+    Initialising = 0,
+    /// Converged: gravity, attitude and speed agree with the sensors.
+    Valid = 1,
+}
+
 /// The rover state vector s of the paper plus the speed estimate: `rover/state`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("rover.State.v1")]
+#[type_name("rover.State.v2")]
 pub struct State {
     /// Common header.
     pub header: Header,
@@ -150,6 +163,10 @@ pub struct State {
     pub valid: u32,
     /// Number of wheels whose odometry was rejected as slipping this tick.
     pub rejected_wheels: u32,
+    /// Whether the estimate has converged ([`EstimateStatus::Initialising`] until it has).
+    pub status: EstimateStatus,
+    /// Padding, always 0.
+    pub reserved: u32,
 }
 
 /// Which method produced the torques.
@@ -236,21 +253,21 @@ pub enum ControlMode {
 /// Health of a wheel command.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("rover.CommandStatus.v1")]
+#[type_name("rover.CommandStatus.v2")]
 pub enum CommandStatus {
-    /// All inputs fresh.
+    /// No valid, fresh input to drive on: the motor driver holds the rover in its safe state.
     #[default]
-    Normal = 0,
+    Hold = 0,
+    /// All inputs fresh.
+    Normal = 1,
     /// The optimiser's output was stale or unusable: equal distribution was used.
-    Degraded = 1,
-    /// The state was invalid: zero correction.
-    NoState = 2,
+    Degraded = 2,
 }
 
 /// Wheel torque command of the controller: `rover/wheel_cmd`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("rover.WheelCmd.v1")]
+#[type_name("rover.WheelCmd.v2")]
 pub struct WheelCmd {
     /// Common header.
     pub header: Header,
@@ -279,23 +296,29 @@ pub struct WheelCmd {
 /// State of the motor driver's safety latch.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("rover.DriverState.v1")]
+#[type_name("rover.DriverState.v2")]
 pub enum DriverState {
-    /// Waiting for the first command.
+    /// Safe state: the amplifiers brake and hold the wheels (the state a driver starts in with
+    /// `motor_driver.safe_state = "brake"`).
     #[default]
-    Idle = 0,
-    /// Following commands.
-    Armed = 1,
+    SafeBrake = 0,
     /// Safe state: zero torque.
-    SafeZeroTorque = 2,
-    /// Safe state: braking.
-    SafeBrake = 3,
+    SafeZeroTorque = 1,
+    /// Following commands.
+    Armed = 2,
+}
+
+impl DriverState {
+    /// Whether this is one of the safe states.
+    pub fn is_safe(self) -> bool {
+        self != Self::Armed
+    }
 }
 
 /// Torques sent to the motor amplifiers: `rover/hw/motors`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("rover.HwMotors.v1")]
+#[type_name("rover.HwMotors.v2")]
 pub struct HwMotors {
     /// Common header.
     pub header: Header,
@@ -303,18 +326,54 @@ pub struct HwMotors {
     pub state: DriverState,
     /// Padding, always 0.
     pub reserved: u32,
-    /// Torque per wheel (N·m) after limits; in the brake state, the brake torque.
+    /// Torque per wheel (N·m) after limits; 0 in a safe state (the amplifier brakes by itself).
     pub torque_nm: [f64; WHEELS],
     /// Tick of the command these torques follow (u64::MAX when none).
     pub command_tick: u64,
-    /// Commands that missed their deadline (cumulative).
+    /// Ticks without a fresh command while armed or re-arming (cumulative, this incarnation).
     pub missed_deadlines: u64,
+    /// Entries into the safe state after being armed (cumulative, this incarnation).
+    pub safe_entries: u64,
+}
+
+/// Where a simulated run stands.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.RunEnd.v1")]
+pub enum RunEnd {
+    /// Still going.
+    #[default]
+    Running = 0,
+    /// `stack.distance_m` reached (or `stack.duration_s`, when no distance is set), on the
+    /// terrain.
+    Finished = 1,
+    /// `stack.duration_s` ran out before `stack.distance_m` was reached.
+    TimeLimit = 2,
+    /// The rover left the terrain's extent or dropped below its surface.
+    FellOff = 3,
+}
+
+/// What drove the wheels over the period before a [`SimTruth`] sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.Actuation.v1")]
+pub enum Actuation {
+    /// Braked while the rover settled before tick 0 (or the period before the first command
+    /// when commands act one period late).
+    #[default]
+    Settling = 0,
+    /// The motor driver's torques.
+    Commanded = 1,
+    /// The motor driver's safe state (the amplifiers brake, or apply zero torque).
+    DriverSafe = 2,
+    /// No motor command in time: the amplifiers' own watchdog applied the safe state.
+    Watchdog = 3,
 }
 
 /// Ground truth from the simulator: `sim/truth`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("rover.SimTruth.v1")]
+#[type_name("rover.SimTruth.v2")]
 pub struct SimTruth {
     /// Common header.
     pub header: Header,
@@ -363,8 +422,12 @@ pub struct SimTruth {
     pub motor_energy_j: f64,
     /// Bit i set: wheel i touched the ground this tick.
     pub contact_mask: u32,
-    /// 1 once the run's end condition (distance or duration) has been reached.
-    pub finished: u32,
+    /// Where the run stands: anything but [`RunEnd::Running`] ends it.
+    pub end: RunEnd,
+    /// What drove the wheels over the period before this sample.
+    pub actuation: Actuation,
+    /// Padding, always 0.
+    pub reserved: u32,
     /// Ticks at which no motor command arrived in time (cumulative).
     pub missed_commands: u64,
 }

@@ -50,7 +50,7 @@ impl SpeedHold {
 pub fn run_to_end(sim: &mut Simulator, target_mps: f64, limit: f64, dt: f64) -> SimTruth {
     let mut hold = SpeedHold::new(target_mps, limit);
     let (mut hw, mut t) = (blank_hw_sensors(), blank_truth());
-    while !sim.finished() {
+    while !sim.ended() {
         sim.sense(&mut hw, &mut t);
         let m = hold.torques(&t, dt);
         sim.step_torques(&m);

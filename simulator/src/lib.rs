@@ -7,7 +7,7 @@
 //! let cfg = rover_config::LaunchConfig::default();
 //! let mut sim = simulator::Simulator::new(&cfg)?; // terrain + rover, dropped and settled
 //! let (mut hw, mut truth) = (simulator::blank_hw_sensors(), simulator::blank_truth());
-//! while !sim.finished() {
+//! while !sim.ended() {
 //!     sim.sense(&mut hw, &mut truth); // tick k: raw readings and ground truth
 //!     sim.step_torques(&[0.3; 6]);    // one control period of physics
 //! }
@@ -46,8 +46,10 @@
 //!   load being the sensor's share of the normal force averaged over the control period (see
 //!   [`contact`] for the kernel).
 //! - **Motors**: M_i positive drives forward: +M_i about the wheel's axle (+y of the body) on
-//!   the wheel, −M_i on its carrier; saturated at `rover.torque_max_nm`. No command in a period
-//!   (`step(None)`): the watchdog applies `motor_driver.safe_state` — zero torque, or a brake
+//!   the wheel, −M_i on its carrier; saturated at `rover.torque_max_nm`. The amplifiers execute
+//!   the safe state: a command from a driver in a safe state applies that state, and no command
+//!   in a period (`step(None)`) makes their watchdog apply `motor_driver.safe_state` — zero
+//!   torque, or a brake
 //!   −`brake_gain`·ω that, once the wheel turns slower than [`BRAKE_HOLD_BELOW_RAD_S`], holds it
 //!   where it stopped with a spring critically damped by that gain (as a parked wheel's brake
 //!   holds); saturated at the motor limit (a hold pushed past it slips), solved implicitly as
@@ -71,7 +73,7 @@
 //! # Modelling choices (and why)
 //! - **Joints**: rapier impulse revolute joints (about half the cost of multibody joints in a
 //!   rover-sized scene), warm-started (`warmstart_joints`), limits on the fork and bogies.
-//!   The wheel joints carry no motor except while the watchdog brakes.
+//!   The wheel joints carry no motor except while the amplifiers brake.
 //! - **Step and iterations**: one physics step is `1/stack.physics_hz` with
 //!   `sim.solver_iterations` rapier substeps, each of `sim.pgs_iterations` constraint and
 //!   `sim.stabilization_iterations` position-correction passes; default 100 Hz / 6 / 16 / 6, one

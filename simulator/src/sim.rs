@@ -6,7 +6,9 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::glamx::{DQuat, DVec3};
 use rapier3d::prelude::*;
 use rover_config::{LaunchConfig, Rover, SafeState};
-use shm_types::{HwMotors, HwSensors, SimTruth, TACTILE_SENSORS, WHEELS};
+use shm_types::{
+    Actuation, DriverState, HwMotors, HwSensors, RunEnd, SimTruth, TACTILE_SENSORS, WHEELS,
+};
 
 use crate::contact::{Axes, WheelContact, WheelContactHook, measure_wheel};
 use crate::error::SimError;
@@ -38,8 +40,8 @@ pub const BRAKE_HOLD_BELOW_RAD_S: f64 = 0.02;
 enum Drive {
     /// Motor torques (N·m, saturated by the caller).
     Torque([f64; WHEELS]),
-    /// No command: the amplifier's own safe state.
-    Watchdog(SafeState),
+    /// A safe state, executed by the amplifiers: the brake holds the wheels, or zero torque.
+    Safe(SafeState),
 }
 
 /// Per-wheel running state, updated every physics step.
@@ -131,6 +133,10 @@ pub struct Simulator {
     missed: u64,
     slip_total: [f64; WHEELS],
     tick_pos: DVec3,
+    /// Where the run stands; latched once it is no longer running.
+    end: RunEnd,
+    /// What drove the wheels over the last period.
+    actuation: Actuation,
     braking: bool,
     /// Per wheel, the joint angle a braked wheel is held at once it has stopped.
     brake_hold: [Option<f64>; WHEELS],
@@ -174,6 +180,7 @@ impl Simulator {
 
     /// As [`Simulator::new`] with an already built terrain (e.g. to reuse a parsed file).
     pub fn with_terrain(cfg: &LaunchConfig, terrain: Terrain) -> Result<Self, SimError> {
+        check_start_on_terrain(cfg, &terrain)?;
         let s = &cfg.stack;
         if !(s.physics_hz.is_finite() && s.control_hz.is_finite() && s.physics_hz >= s.control_hz) {
             return Err(SimError::config(
@@ -275,6 +282,8 @@ impl Simulator {
             missed: 0,
             slip_total: [0.0; WHEELS],
             tick_pos: origin,
+            end: RunEnd::Running,
+            actuation: Actuation::Settling,
             braking: false,
             brake_hold: [None; WHEELS],
             prefetched,
@@ -285,7 +294,7 @@ impl Simulator {
 
         let settle_periods = (cfg.sim.settle_s / control_dt).round() as u64;
         for _ in 0..settle_periods {
-            sim.run_period(Drive::Watchdog(SafeState::Brake));
+            sim.run_period(Drive::Safe(SafeState::Brake));
         }
         // Tick 0 starts here: counters from zero, the last settling period stands as the
         // "previous tick" for the sensors (its slip and displacement are not part of the run).
@@ -338,11 +347,45 @@ impl Simulator {
         self.distance
     }
 
-    /// Whether the run's end condition is reached: `stack.distance_m` travelled (if positive) or
-    /// `stack.duration_s` of simulated time elapsed (if positive).
-    pub fn finished(&self) -> bool {
-        (self.p.distance_limit > 0.0 && self.distance >= self.p.distance_limit)
-            || (self.p.duration_limit > 0.0 && self.time_s() >= self.p.duration_limit - 1e-9)
+    /// Where the run stands: [`RunEnd::FellOff`] once any wheel centre has left the terrain's
+    /// extent or sunk a wheel radius below its surface, else [`RunEnd::Finished`] once
+    /// `stack.distance_m` is travelled (if positive) or `stack.duration_s` of simulated time has
+    /// elapsed with no distance set, [`RunEnd::TimeLimit`] once the duration runs out before the
+    /// distance. Latched: a run that has ended stays ended.
+    pub fn end(&self) -> RunEnd {
+        self.end
+    }
+
+    /// Whether the run has ended, for any reason ([`Simulator::end`]).
+    pub fn ended(&self) -> bool {
+        self.end != RunEnd::Running
+    }
+
+    fn judge_end(&self) -> RunEnd {
+        if self.end != RunEnd::Running {
+            return self.end;
+        }
+        let extent = self.terrain.extent();
+        let off = (0..WHEELS).any(|i| {
+            let c = self.wheel_centre(i);
+            let outside = extent.is_some_and(|([x0, x1], [y0, y1])| {
+                !(x0..=x1).contains(&c.x) || !(y0..=y1).contains(&c.y)
+            });
+            outside || c.z < self.terrain.height(c.x, c.y) - self.geom.radius
+        });
+        let distance = self.p.distance_limit > 0.0 && self.distance >= self.p.distance_limit;
+        let time_up = self.p.duration_limit > 0.0 && self.time_s() >= self.p.duration_limit - 1e-9;
+        if off {
+            RunEnd::FellOff
+        } else if distance {
+            RunEnd::Finished
+        } else if time_up && self.p.distance_limit > 0.0 {
+            RunEnd::TimeLimit
+        } else if time_up {
+            RunEnd::Finished
+        } else {
+            RunEnd::Running
+        }
     }
 
     /// Whether the main body box touches the terrain (high-centred).
@@ -367,17 +410,26 @@ impl Simulator {
             .sum()
     }
 
-    /// One control period: `stack.substeps()` physics steps. `Some(cmd)` applies
-    /// `cmd.torque_nm` (saturated at `rover.torque_max_nm`, non-finite values as 0) whatever the
-    /// driver state; `None` means no command arrived in time: the actuator watchdog applies
-    /// `motor_driver.safe_state` (zero torque, or an implicit brake `−brake_gain·ω` saturated at
-    /// the motor limit) and the tick counts in `missed_commands`.
+    /// One control period: `stack.substeps()` physics steps, driven as the amplifiers would
+    /// be. `Some(cmd)` from an armed driver applies `cmd.torque_nm` (saturated at
+    /// `rover.torque_max_nm`, non-finite values as 0); from a driver in a safe state, that
+    /// state: the brake holds the wheels, or zero torque. `None` means no command arrived in
+    /// time: the amplifiers' own watchdog applies `motor_driver.safe_state` and the tick counts
+    /// in `missed_commands`. The brake is an implicit motor on each wheel joint, `−brake_gain·ω`
+    /// while the wheel turns and a damped spring holding it once it has stopped, saturated at
+    /// the motor limit.
     pub fn step(&mut self, cmd: Option<&HwMotors>) {
-        match cmd {
-            Some(c) => self.step_torques(&c.torque_nm),
+        match cmd.map(|c| (c.state, c)) {
+            Some((DriverState::Armed, c)) => self.step_torques(&c.torque_nm),
+            Some((DriverState::SafeBrake, _)) => {
+                self.advance(Drive::Safe(SafeState::Brake), Actuation::DriverSafe)
+            }
+            Some((DriverState::SafeZeroTorque, _)) => {
+                self.advance(Drive::Safe(SafeState::ZeroTorque), Actuation::DriverSafe)
+            }
             None => {
                 self.missed += 1;
-                self.advance(Drive::Watchdog(self.p.safe_state));
+                self.advance(Drive::Safe(self.p.safe_state), Actuation::Watchdog);
             }
         }
     }
@@ -385,7 +437,7 @@ impl Simulator {
     /// One control period still braked as while settling, not counted as a missed command: the
     /// period before the first motor command when commands act one period late.
     pub fn step_settled(&mut self) {
-        self.advance(Drive::Watchdog(SafeState::Brake));
+        self.advance(Drive::Safe(SafeState::Brake), Actuation::Settling);
     }
 
     /// Finds the next physics step's wheel–ground contacts now, from the current poses, for the
@@ -413,11 +465,12 @@ impl Simulator {
     pub fn step_torques(&mut self, torque_nm: &[f64; WHEELS]) {
         let m = self.p.torque_max;
         let t = torque_nm.map(|x| if x.is_finite() { x.clamp(-m, m) } else { 0.0 });
-        self.advance(Drive::Torque(t));
+        self.advance(Drive::Torque(t), Actuation::Commanded);
     }
 
-    fn advance(&mut self, drive: Drive) {
+    fn advance(&mut self, drive: Drive, actuation: Actuation) {
         self.run_period(drive);
+        self.actuation = actuation;
         self.tick += 1;
         let p = self.reference_point();
         self.distance += (p - self.tick_pos).length();
@@ -425,6 +478,7 @@ impl Simulator {
         for i in 0..WHEELS {
             self.slip_total[i] += self.last.slip[i].abs();
         }
+        self.end = self.judge_end();
     }
 
     fn reference_point(&self) -> DVec3 {
@@ -548,7 +602,7 @@ impl Simulator {
     }
 
     fn run_period(&mut self, drive: Drive) {
-        let brake = matches!(drive, Drive::Watchdog(SafeState::Brake));
+        let brake = matches!(drive, Drive::Safe(SafeState::Brake));
         self.set_brake(brake);
         self.acc = Period::new(self.reference_velocity());
         for _ in 0..self.p.substeps {
@@ -576,9 +630,9 @@ impl Simulator {
                 Drive::Torque(t) => {
                     dc_motor_limit(t[i], w_rel, self.p.torque_max, self.p.no_load_speed)
                 }
-                Drive::Watchdog(SafeState::ZeroTorque) => 0.0,
+                Drive::Safe(SafeState::ZeroTorque) => 0.0,
                 // The brake is the joint's implicit motor; report its torque.
-                Drive::Watchdog(SafeState::Brake) => self.brake_torque(i, w_rel),
+                Drive::Safe(SafeState::Brake) => self.brake_torque(i, w_rel),
             };
             // Rolling resistance, limited so it cannot reverse a free wheel within one step.
             let nrm = self.wheels[i].normal.max(0.0);
@@ -736,7 +790,9 @@ impl Simulator {
         t.fork_rad = self.link_angle(Link::Fork);
         t.motor_energy_j = self.energy;
         t.contact_mask = mask;
-        t.finished = self.finished() as u32;
+        t.end = self.end;
+        t.actuation = self.actuation;
+        t.reserved = 0;
         t.missed_commands = self.missed;
     }
 
@@ -807,7 +863,46 @@ fn brake_hold_stiffness(cfg: &LaunchConfig) -> f64 {
 }
 
 fn brake_is_motor(d: Drive) -> bool {
-    matches!(d, Drive::Watchdog(SafeState::Brake))
+    matches!(d, Drive::Safe(SafeState::Brake))
+}
+
+/// Checks that the terrain covers the rover's start footprint (every wheel's tread at
+/// `sim.start_xy_m`, heading `sim.start_yaw_deg`, in the nominal pose): a rover dropped partly
+/// over nothing falls off before the run starts. The error names the terrain and both ranges.
+pub fn check_start_on_terrain(cfg: &LaunchConfig, terrain: &Terrain) -> Result<(), SimError> {
+    let Some(([x0, x1], [y0, y1])) = terrain.extent() else {
+        return Ok(());
+    };
+    let g = Geometry::new(&cfg.rover);
+    let qyaw = DQuat::from_rotation_z(cfg.sim.start_yaw_deg.to_radians());
+    let [sx, sy] = cfg.sim.start_xy_m;
+    let (fwd, left) = (qyaw * DVec3::X, qyaw * DVec3::Y);
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for a in &g.axle {
+        let c = DVec3::new(sx, sy, 0.0) + qyaw * DVec3::new(a.x, a.y, 0.0);
+        for (f, l) in [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)] {
+            let p = c + fwd * (f * g.radius) + left * (l * 0.5 * g.width);
+            lo = [lo[0].min(p.x), lo[1].min(p.y)];
+            hi = [hi[0].max(p.x), hi[1].max(p.y)];
+        }
+    }
+    if lo[0] >= x0 && hi[0] <= x1 && lo[1] >= y0 && hi[1] <= y1 {
+        return Ok(());
+    }
+    Err(SimError::config(
+        "sim.start_xy_m",
+        format!(
+            "{} covers x [{x0:.3}, {x1:.3}] m, y [{y0:.3}, {y1:.3}] m, but the rover's start \
+             footprint needs x [{:.3}, {:.3}] m, y [{:.3}, {:.3}] m (start [{sx}, {sy}] m, \
+             heading {}°): extend the terrain or move the start with sim.start_xy_m",
+            terrain.describe(),
+            lo[0],
+            hi[0],
+            lo[1],
+            hi[1],
+            cfg.sim.start_yaw_deg
+        ),
+    ))
 }
 
 /// Where the rover is dropped: at the configured xy and heading, tilted like the plane fitted

@@ -245,6 +245,30 @@ impl Terrain {
         }
     }
 
+    /// The (x, y) ranges the ground covers (m), or `None` when it is unbounded (flat, slope).
+    pub fn extent(&self) -> Option<([f64; 2], [f64; 2])> {
+        match &self.ground {
+            Ground::Flat | Ground::Slope { .. } => None,
+            Ground::Profile(p) => {
+                let x0 = p.points.first().map_or(0.0, |q| q.0);
+                let x1 = p.points.last().map_or(0.0, |q| q.0);
+                Some(([x0, x1], [p.y_range.0, p.y_range.1]))
+            }
+            Ground::Grid(g) => {
+                let (x, y) = (g.x_range(), g.y_range());
+                Some(([x.0, x.1], [y.0, y.1]))
+            }
+        }
+    }
+
+    /// Where the terrain came from, for messages: its file, or its kind.
+    pub fn describe(&self) -> String {
+        match &self.source {
+            Some(f) => format!("terrain.file `{}`", f.display()),
+            None => format!("the {} terrain", format!("{:?}", self.kind).to_lowercase()),
+        }
+    }
+
     /// The profile, if the ground is one.
     pub fn profile(&self) -> Option<&Profile> {
         match &self.ground {

@@ -2,7 +2,7 @@
 //! determinism. Every number the tests compare against is derived from the launch config.
 
 use rover_config::{FrictionPatch, LaunchConfig, SafeState, TerrainKind};
-use shm_types::{HwSensors, SimTruth, WHEELS};
+use shm_types::{Actuation, DriverState, HwMotors, HwSensors, RunEnd, SimTruth, WHEELS};
 use simulator::drive::SpeedHold;
 use simulator::{GRAVITY, Simulator, blank_hw_sensors, blank_truth};
 
@@ -181,6 +181,49 @@ fn torques_are_saturated_and_non_finite_ones_ignored() {
 }
 
 #[test]
+fn a_driver_in_its_safe_state_is_braked_by_the_amplifiers_whatever_torque_it_sends() {
+    // A motor driver that has just (re)started is in its safe state: the amplifiers brake and
+    // hold the wheels, as their watchdog would, without counting a missed command.
+    let cfg = LaunchConfig::default();
+    let mut sim = Simulator::new(&cfg).unwrap();
+    for _ in 0..100 {
+        sim.step_torques(&[0.3; WHEELS]);
+    }
+    let (_, fast) = sense(&mut sim);
+    assert!(fast.speed_mps > 0.05, "{}", fast.speed_mps);
+    let safe = HwMotors {
+        state: DriverState::SafeBrake,
+        torque_nm: [2.0; WHEELS],
+        ..HwMotors::default()
+    };
+    for _ in 0..50 {
+        sim.step(Some(&safe));
+    }
+    let (_, t) = sense(&mut sim);
+    assert_eq!(t.missed_commands, 0);
+    assert_eq!(t.actuation, Actuation::DriverSafe);
+    assert!(t.speed_mps.abs() < 0.02, "still at {} m/s", t.speed_mps);
+    for _ in 0..50 {
+        sim.step(Some(&safe));
+    }
+    let (_, later) = sense(&mut sim);
+    let moved = dist(later.position_m, t.position_m);
+    assert!(moved < 1e-4, "moved {moved:.6} m while held");
+    // Armed again, its torques drive the wheels.
+    let armed = HwMotors {
+        state: DriverState::Armed,
+        torque_nm: [0.3; WHEELS],
+        ..HwMotors::default()
+    };
+    for _ in 0..50 {
+        sim.step(Some(&armed));
+    }
+    let (_, t) = sense(&mut sim);
+    assert_eq!(t.actuation, Actuation::Commanded);
+    assert!(t.speed_mps > 0.05, "{}", t.speed_mps);
+}
+
+#[test]
 fn watchdog_brakes_or_frees_the_wheels_and_counts_missed_commands() {
     for state in [SafeState::Brake, SafeState::ZeroTorque] {
         let mut cfg = LaunchConfig::default();
@@ -195,6 +238,7 @@ fn watchdog_brakes_or_frees_the_wheels_and_counts_missed_commands() {
         }
         let (_, t) = sense(&mut sim);
         assert_eq!(t.missed_commands, 50);
+        assert_eq!(t.actuation, Actuation::Watchdog);
         match state {
             // The brake stops the rover within half a second (µ·g is the limit: ~0.1 s here).
             SafeState::Brake => {
@@ -232,25 +276,84 @@ fn a_run_finishes_by_distance_or_duration() {
     let mut sim = Simulator::new(&cfg).unwrap();
     let mut hold = SpeedHold::new(0.1, cfg.rover.torque_max_nm);
     let (mut hw, mut t) = (blank_hw_sensors(), blank_truth());
-    while !sim.finished() {
+    while !sim.ended() {
         sim.sense(&mut hw, &mut t);
         let m = hold.torques(&t, cfg.stack.control_dt());
         sim.step_torques(&m);
         assert!(sim.tick() < 300, "never finished");
     }
     sim.sense(&mut hw, &mut t);
-    assert_eq!(t.finished, 1);
+    assert_eq!(t.end, RunEnd::Finished);
     assert!(t.distance_m >= 0.05 && t.time_s < 3.0);
 
+    // A duration alone is the run's end condition: reaching it is finishing.
     cfg.stack.distance_m = 0.0;
     cfg.stack.duration_s = 0.5;
     let mut sim = Simulator::new(&cfg).unwrap();
     let mut n = 0;
-    while !sim.finished() {
+    while !sim.ended() {
         sim.step_torques(&[0.0; WHEELS]);
         n += 1;
     }
     assert_eq!(n, 50);
+    assert_eq!(sim.end(), RunEnd::Finished);
+
+    // A duration that runs out before the distance is a time limit, not a finish.
+    cfg.stack.distance_m = 5.0;
+    let mut sim = Simulator::new(&cfg).unwrap();
+    while !sim.ended() {
+        sim.step_torques(&[0.0; WHEELS]);
+    }
+    assert_eq!(sim.end(), RunEnd::TimeLimit);
+    assert_eq!(sim.tick(), 50);
+}
+
+#[test]
+fn a_rover_driven_off_the_end_of_a_profile_has_fallen_off() {
+    // A 1 m profile and a 3 m run: the front wheel goes over the end of the terrain.
+    let dir = std::env::temp_dir().join(format!("rover-falloff-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("short.csv");
+    std::fs::write(&file, "x,z\n-0.6,0\n1.0,0\n").unwrap();
+    let mut cfg = LaunchConfig::default();
+    cfg.terrain.kind = rover_config::TerrainKind::Profile;
+    cfg.terrain.file = file.display().to_string();
+    cfg.stack.distance_m = 3.0;
+    cfg.stack.duration_s = 60.0;
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let t = simulator::drive::run_to_end(&mut sim, 0.3, cfg.rover.torque_max_nm, 0.01);
+    assert_eq!(t.end, RunEnd::FellOff, "at x = {}", t.position_m[0]);
+    assert!(
+        t.position_m[0] < 1.0,
+        "it ended when a wheel left the terrain, at x = {}",
+        t.position_m[0]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_terrain_that_does_not_cover_the_start_footprint_is_refused_by_name_and_range() {
+    // The profile starts at x = 0: the rover's rear wheel, at x = −0.3, would hang over nothing.
+    let dir = std::env::temp_dir().join(format!("rover-footprint-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("starts_at_zero.csv");
+    std::fs::write(&file, "x,z\n0,0\n2.0,0\n").unwrap();
+    let mut cfg = LaunchConfig::default();
+    cfg.terrain.kind = rover_config::TerrainKind::Profile;
+    cfg.terrain.file = file.display().to_string();
+    let err = Simulator::new(&cfg).err().expect("refused").to_string();
+    for part in [
+        "starts_at_zero.csv",
+        "x [0.000, 2.000]",
+        "x [-0.375",
+        "sim.start_xy_m",
+    ] {
+        assert!(err.contains(part), "{part:?} missing from: {err}");
+    }
+    // Moving the start onto the terrain is the documented way out.
+    cfg.sim.start_xy_m = [1.0, 0.0];
+    assert!(Simulator::new(&cfg).is_ok());
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 fn trace(cfg: &LaunchConfig, ticks: usize) -> Vec<(HwSensors, SimTruth)> {

@@ -270,7 +270,7 @@ fn supervise(
                 last_tick = Some(t.header.tick);
                 last_progress = Instant::now();
             }
-            if t.finished != 0 {
+            if t.end != shm_types::RunEnd::Running {
                 let since = *finished_at.get_or_insert_with(Instant::now);
                 let chain_done = motors.is_some_and(|m| m.header.tick >= t.header.tick)
                     || !sup.running("motor-driver");

@@ -86,7 +86,7 @@ impl Summary {
                 t.position_m,
                 t.missed_commands,
                 t.motor_energy_j,
-                t.finished != 0,
+                t.end != shm_types::RunEnd::Running,
             ),
             None => (0.0, 0.0, 0, [0.0; WHEELS], [0.0; 3], 0, 0.0, false),
         };

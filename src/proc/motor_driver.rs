@@ -4,7 +4,7 @@
 
 use super::Ctx;
 use anyhow::Result;
-use motor_driver::{EncoderRates, MotorDriver, wait_for_command_ns};
+use motor_driver::{MotorDriver, wait_for_command_ns};
 use rover_runtime::{monotonic_ns, terminating};
 use shm_types::{HW_MOTORS, HW_SENSORS, HwMotors, HwSensors, WHEEL_CMD, WheelCmd};
 use std::time::Duration;
@@ -15,8 +15,6 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     let mut hw_in = ctx.rt.input::<HwSensors>(&HW_SENSORS)?;
     let out = ctx.rt.output::<HwMotors>(&HW_MOTORS)?;
     let dt = ctx.cfg.stack.control_dt();
-    let mut encoders = EncoderRates::new(ctx.cfg.sensors.encoder_cpr);
-    let mut rates = None;
     let mut last_hw: Option<HwSensors> = None;
     let mut motors = HwMotors::default();
     let mut last_out: Option<u64> = None;
@@ -38,9 +36,7 @@ pub fn main(ctx: &Ctx) -> Result<()> {
                 last_cmd_at.is_none_or(|(t, _)| c.header.tick > t)
             })?
         };
-        while let Some(hw) = hw_in.take()? {
-            let step = last_hw.map_or(1, |p| hw.header.tick.saturating_sub(p.header.tick).max(1));
-            rates = encoders.update(&hw, dt * step as f64);
+        if let Some(hw) = hw_in.latest()? {
             last_hw = Some(hw);
         }
         // The sensor sample the output answers (`None`: the driver's own answer, below).
@@ -65,7 +61,7 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         if terminating() {
             break;
         }
-        driver.update(got.as_ref(), tick, rates, dt, &mut motors);
+        driver.update(got.as_ref(), tick, dt, &mut motors);
         // Without a new command in real time the output answers the sample behind the command
         // it holds (none in its safe state), not the present moment: a latency of ~0 µs would
         // hide the late command in the trace's statistics.

@@ -29,15 +29,25 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         return Ok(());
     }
 
-    // Real time: wait for the hardware to speak, then tick on our own clock.
+    // Real time: wait for the hardware to speak, then tick on our own clock. A restarted sensor
+    // goes on from its predecessor's tick count, as if it had kept ticking: consumers that
+    // accept only newer ticks then accept this incarnation's at once.
     while !terminating() && raw_in.wait(Duration::from_millis(100))? != Wake::Input {}
+    let period_ns = ctx.period().as_nanos() as u64;
     let mut metronome = Metronome::new(ctx.period());
-    let mut tick = 0u64;
+    let mut tick = rover_runtime::first_tick(period_ns, monotonic_ns() + period_ns);
     let mut last_stamp = 0u64;
+    let mut skipped = 0;
     while !terminating() {
         if metronome.wait().is_none() {
             continue;
         }
+        // Every period has its tick number, also one the metronome skipped or had no sample
+        // for.
+        tick += metronome.missed() - skipped;
+        skipped = metronome.missed();
+        let this = tick;
+        tick += 1;
         let origin = monotonic_ns();
         let Some(raw) = raw_in.latest()? else {
             continue;
@@ -54,9 +64,8 @@ pub fn main(ctx: &Ctx) -> Result<()> {
             sample.valid = 0;
         }
         sample.missed_periods = metronome.missed() as u32;
-        sample.header = ctx.rt.header(tick, origin);
+        sample.header = ctx.rt.header(this, origin);
         out.publish(&sample)?;
-        tick += 1;
     }
     Ok(())
 }

@@ -43,7 +43,7 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         sim.fill_truth(&mut truth);
         truth.header = ctx.rt.header(tick, origin);
         truth_out.publish(&truth)?;
-        if sim.finished() {
+        if sim.ended() {
             // The scenario is over: keep the last state published and wait for the launcher.
             while !terminating() {
                 let _ = motors_in.wait(Duration::from_millis(100))?;

@@ -5,8 +5,8 @@ use crate::pid::VelocityPid;
 use crate::sync::{SyncParams, VelocitySync};
 use rover_config::{ControllerMode, LaunchConfig};
 use shm_types::{
-    CommandStatus, ContactSource, ControlMode, Header, SolveStatus, State, Torques, WHEELS, Wheel,
-    WheelCmd, sensor_valid,
+    CommandStatus, ContactSource, ControlMode, EstimateStatus, Header, SolveStatus, State, Torques,
+    WHEELS, Wheel, WheelCmd, sensor_valid,
 };
 
 /// Whether a sample of tick `sample` is fresh at tick `now`: not from the future and less than
@@ -26,12 +26,9 @@ pub fn airborne_wheels(state: &State) -> u32 {
         .fold(0, |m, i| m | 1 << i)
 }
 
-/// A [`WheelCmd`] with zero torques.
+/// A [`WheelCmd`] that holds the rover: zero torques, [`CommandStatus::Hold`].
 pub fn blank_cmd() -> WheelCmd {
-    WheelCmd {
-        status: CommandStatus::NoState,
-        ..WheelCmd::default()
-    }
+    WheelCmd::default()
 }
 
 /// Wheel rates the speed modes need (from `rover/sensors`).
@@ -130,6 +127,12 @@ impl Controller {
     /// bad value falls back to the control period). Writes every field of `out`; the header's
     /// tick is `tick`, its origin the input's, and the wrapper then sets `stamp_ns` and
     /// `incarnation`.
+    ///
+    /// Without what its mode drives on (torque mode: a fresh state the estimator flags
+    /// [`EstimateStatus::Valid`], with a finite speed and a working encoder; speed modes: fresh
+    /// wheel rates) it commands [`CommandStatus::Hold`] with zero torques, and the motor driver
+    /// holds the rover in its safe state; the command's slew then starts again from zero, as
+    /// the driver's does.
     pub fn update(
         &mut self,
         state: &State,
@@ -144,6 +147,7 @@ impl Controller {
             self.nominal_dt
         };
         let state_ok = is_fresh(state.header.tick, tick, self.stale_ticks)
+            && state.status == EstimateStatus::Valid
             && state.speed_mps.is_finite()
             && (0..WHEELS).any(|i| state.valid & sensor_valid::encoder(i) != 0);
         *out = blank_cmd();
@@ -174,6 +178,11 @@ impl Controller {
                 self.speed_mode(sync, tick, dt, out)
             }
         };
+        if out.status == CommandStatus::Hold {
+            self.prev = [0.0; WHEELS];
+            out.torque_nm = self.prev;
+            return;
+        }
         let step = self.slew * dt;
         for w in Wheel::ALL {
             let i = w.index();
@@ -220,8 +229,8 @@ impl Controller {
         out.optimal_nm = mo;
         if !state_ok {
             self.velocity.forget_measurement();
-            out.status = CommandStatus::NoState;
-            return mo;
+            out.status = CommandStatus::Hold;
+            return [0.0; WHEELS];
         }
         out.status = if usable.is_some() {
             CommandStatus::Normal
@@ -254,7 +263,7 @@ impl Controller {
             for p in &mut self.wheels {
                 p.forget_measurement();
             }
-            out.status = CommandStatus::NoState;
+            out.status = CommandStatus::Hold;
             return [0.0; WHEELS];
         };
         if out.header.origin_ns == 0 {
@@ -308,6 +317,8 @@ mod tests {
             speed_mps: speed,
             valid: sensor_valid::ALL,
             rejected_wheels: 0,
+            status: EstimateStatus::Valid,
+            reserved: 0,
         }
     }
 
@@ -535,7 +546,7 @@ mod tests {
     }
 
     #[test]
-    fn invalid_state_gives_no_correction() {
+    fn a_state_that_is_not_valid_holds_the_rover() {
         let mut c = cfg(ControllerMode::Torque);
         c.controller.slew_nm_per_s = 1e9;
         let mo = [0.3; WHEELS];
@@ -547,6 +558,12 @@ mod tests {
                 valid: sensor_valid::ALL & !0x3f,
                 ..state(10, 0.05)
             },
+            // A restarted estimator whose filters have not converged: its speed reads as
+            // plausible, but nothing may drive on it.
+            State {
+                status: EstimateStatus::Initialising,
+                ..state(10, -0.5)
+            },
         ] {
             let mut ctl = Controller::new(&c);
             ctl.update(
@@ -556,12 +573,50 @@ mod tests {
                 0.01,
                 &mut out,
             );
-            assert_eq!(out.status, CommandStatus::NoState);
+            assert_eq!(out.status, CommandStatus::Hold);
             assert_eq!(out.mc_nm, 0.0);
             assert_eq!(out.correction_nm, [0.0; WHEELS]);
-            assert_eq!(out.torque_nm, mo);
+            assert_eq!(out.torque_nm, [0.0; WHEELS]);
             assert_eq!(out.speed_error_mps, 0.0);
         }
+        // Once the state is valid again, the command ramps up from zero at the slew limit.
+        let mut c = cfg(ControllerMode::Torque);
+        c.controller.slew_nm_per_s = 10.0;
+        let mut ctl = Controller::new(&c);
+        for k in 0..5 {
+            ctl.update(
+                &state(k, 0.1),
+                Some(&torques(k, mo, [10.0; WHEELS])),
+                k,
+                0.01,
+                &mut out,
+            );
+        }
+        assert_eq!(out.status, CommandStatus::Normal);
+        let held = State {
+            status: EstimateStatus::Initialising,
+            ..state(5, 0.1)
+        };
+        ctl.update(
+            &held,
+            Some(&torques(5, mo, [10.0; WHEELS])),
+            5,
+            0.01,
+            &mut out,
+        );
+        assert_eq!(out.torque_nm, [0.0; WHEELS]);
+        ctl.update(
+            &state(6, 0.1),
+            Some(&torques(6, mo, [10.0; WHEELS])),
+            6,
+            0.01,
+            &mut out,
+        );
+        assert!(
+            out.torque_nm.iter().all(|t| (t - 0.1).abs() < 1e-12),
+            "{:?}",
+            out.torque_nm
+        );
     }
 
     #[test]
@@ -572,7 +627,7 @@ mod tests {
         let mut out = blank_cmd();
         // No wheel rates yet: no command.
         ctl.update(&state(0, 0.0), None, 0, 0.01, &mut out);
-        assert_eq!(out.status, CommandStatus::NoState);
+        assert_eq!(out.status, CommandStatus::Hold);
         assert_eq!(out.torque_nm, [0.0; WHEELS]);
         let mut rates = [0.1 / r; WHEELS];
         rates[Wheel::LeftFront.index()] = 0.05 / r; // slow: more torque
@@ -635,11 +690,11 @@ mod tests {
         ctl.update(&state(0, 0.0), None, 0, 0.01, &mut out);
         assert_eq!(out.status, CommandStatus::Normal);
         ctl.update(&state(10, 0.0), None, 10, 0.01, &mut out);
-        assert_eq!(out.status, CommandStatus::NoState);
+        assert_eq!(out.status, CommandStatus::Hold);
         // Encoders invalid: the same.
         ctl.set_wheel_rates(11, 0, &[0.0; WHEELS], 0);
         ctl.update(&state(11, 0.0), None, 11, 0.01, &mut out);
-        assert_eq!(out.status, CommandStatus::NoState);
+        assert_eq!(out.status, CommandStatus::Hold);
     }
 
     #[test]

@@ -5,8 +5,8 @@
 
 use rover_config::{ControllerMode, LaunchConfig};
 use shm_types::{
-    CommandStatus, DriverState, Header, HwSensors, SolveStatus, Solver, TACTILE_SENSORS, Torques,
-    WHEELS,
+    CommandStatus, DriverState, Header, HwMotors, HwSensors, SolveStatus, Solver, TACTILE_SENSORS,
+    Torques, WHEELS,
 };
 use std::f64::consts::TAU;
 
@@ -56,11 +56,19 @@ impl Plant {
         }
     }
 
-    /// Steps by dt under the wheel torques; returns the acceleration.
-    fn step(&mut self, torques: &[f64; WHEELS], radius: f64, dt: f64) -> f64 {
-        let drive: f64 = torques.iter().sum::<f64>() / radius;
+    /// Steps by dt as the amplifiers drive the wheels: the torques of an armed driver, or the
+    /// safe state (the brake stops the wheels within the motor limit and holds them; zero
+    /// torque coasts); returns the acceleration.
+    fn step(&mut self, hw: &HwMotors, torque_max: f64, radius: f64, dt: f64) -> f64 {
         let resist = self.resistance_n * (self.v / 1e-3).tanh();
-        let a = (drive - resist) / self.mass;
+        let a = match hw.state {
+            DriverState::Armed => (hw.torque_nm.iter().sum::<f64>() / radius - resist) / self.mass,
+            DriverState::SafeZeroTorque => -resist / self.mass,
+            DriverState::SafeBrake => {
+                let most = (WHEELS as f64 * torque_max / radius + self.resistance_n) / self.mass;
+                -(self.v / dt).clamp(-most, most)
+            }
+        };
         self.v += a * dt;
         self.wheel_angle += self.v / radius * dt;
         a
@@ -105,7 +113,6 @@ fn run(
     let mut est = estimator::Estimator::new(&cfg);
     let mut ctl = controller::Controller::new(&cfg);
     let mut drv = motor_driver::MotorDriver::new(&cfg);
-    let mut rates = motor_driver::EncoderRates::new(cfg.sensors.encoder_cpr);
     let (mut s, mut st, mut cmd, mut hw) = (
         sensor::blank_sensors(),
         estimator::blank_state(),
@@ -126,9 +133,8 @@ fn run(
             ctl.update(&st, with_optimiser.then_some(&t), tick, dt, &mut cmd);
             statuses.push(cmd.status);
         }
-        let w = rates.update(&raw, dt);
-        drv.update(Some(&cmd), tick, w, dt, &mut hw);
-        accel = plant.step(&hw.torque_nm, radius, dt);
+        drv.update(Some(&cmd), tick, dt, &mut hw);
+        accel = plant.step(&hw, cfg.rover.torque_max_nm, radius, dt);
         speeds.push(plant.v);
     }
     (speeds, hw, statuses)

@@ -93,6 +93,17 @@ impl AttitudeFilter {
         self.initialised
     }
 
+    /// Starts the filter again from the given attitude (rad), e.g. the mean of a steady window
+    /// of accelerometer readings; non-finite values leave it uninitialised.
+    pub fn reset(&mut self, roll: f64, pitch: f64) {
+        *self = Self::new(self.tau);
+        if roll.is_finite() && pitch.is_finite() {
+            self.roll = wrap(roll);
+            self.pitch = pitch.clamp(-FRAC_PI_2, FRAC_PI_2);
+            self.initialised = true;
+        }
+    }
+
     /// One step. `accel` and `gyro` are `None` when invalid this sample; `speed` (m/s, body x)
     /// removes the centripetal part `ω × v` from the specific force before it is read as
     /// gravity; `dt` (s) is 0 when unknown (then only an initialisation can happen).

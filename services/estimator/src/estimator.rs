@@ -3,9 +3,12 @@
 use crate::attitude::{AttitudeFilter, G};
 use crate::contact::{contact_angle, robust_contact_vector, tactile_load};
 use crate::kinematics::{Carrier, Geometry, Motion};
+use crate::readiness::{Readiness, Sample};
 use crate::speed::{Consensus, SpeedFilter, gate, odometry_consensus};
 use rover_config::LaunchConfig;
-use shm_types::{ContactSource, Header, Sensors, State, WHEELS, Wheel, sensor_valid};
+use shm_types::{
+    ContactSource, EstimateStatus, Header, Sensors, State, WHEELS, Wheel, sensor_valid,
+};
 use std::f64::consts::{PI, TAU};
 
 /// Link rates beyond this (rad/s) are glitches of the angle sensors, not motion.
@@ -87,6 +90,7 @@ pub struct Estimator {
     wheel_speeds: [Option<f64>; WHEELS],
     consensus: Option<Consensus>,
     gate_misses: u32,
+    readiness: Readiness,
 }
 
 impl Estimator {
@@ -113,6 +117,7 @@ impl Estimator {
             wheel_speeds: [None; WHEELS],
             consensus: None,
             gate_misses: 0,
+            readiness: Readiness::new(e.settle_samples),
         }
     }
 
@@ -255,8 +260,10 @@ impl Estimator {
         // Forward acceleration = f_x + g_B,x = f_x − g·sin(pitch).
         let forward_accel = accel.map(|f| f[0] - G * self.attitude.pitch().sin());
         let candidates = self.wheel_speeds.iter().filter(|v| v.is_some()).count();
+        // The gate trusts the filter's prediction: only once the estimate is valid.
+        let trusted = self.readiness.status() == EstimateStatus::Valid;
         let (voters, gated) = match self.speed.predict(forward_accel, dt) {
-            Some(p) if self.gate_misses < REACQUIRE_TICKS => {
+            Some(p) if trusted && self.gate_misses < REACQUIRE_TICKS => {
                 gate(&self.wheel_speeds, p, GATE_ABS_MPS, GATE_REL)
             }
             _ => (self.wheel_speeds, 0),
@@ -274,9 +281,22 @@ impl Estimator {
                     ..c
                 },
             );
-        let speed = self
+        let mut speed = self
             .speed
             .update(self.consensus.map(|c| c.speed), forward_accel, dt);
+        let start = self.readiness.update(&Sample {
+            tick: s.header.tick,
+            incarnation: s.header.incarnation,
+            accel,
+            gyro,
+            odometry: self.consensus.map(|c| c.speed),
+            quantum,
+        });
+        if let Some(start) = start {
+            self.attitude.reset(start.roll, start.pitch);
+            self.speed.reset(start.speed);
+            speed = self.speed.speed();
+        }
 
         out.header = Header {
             tick: s.header.tick,
@@ -293,6 +313,13 @@ impl Estimator {
         out.speed_mps = speed;
         out.valid = valid;
         out.rejected_wheels = self.consensus.map_or(gated, |c| c.rejected).count_ones();
+        out.status = self.readiness.status();
+        out.reserved = 0;
+    }
+
+    /// Whether the estimate may be acted on ([`crate::readiness`]).
+    pub fn status(&self) -> EstimateStatus {
+        self.readiness.status()
     }
 
     /// The input's validity bits, cleared further for any channel whose values are not finite
@@ -334,6 +361,13 @@ mod tests {
     use shm_types::TACTILE_SENSORS;
 
     const DT: f64 = 0.01;
+
+    /// Feeds `s` as the sample of the tick after the last output's, as the sensor process does.
+    fn feed(est: &mut Estimator, s: &Sensors, st: &mut State) {
+        let mut s = *s;
+        s.header.tick = st.header.tick + 1;
+        est.update(&s, st);
+    }
 
     fn blank_sensors() -> Sensors {
         Sensors {
@@ -377,7 +411,7 @@ mod tests {
         let mut est = Estimator::new(&cfg);
         let mut st = blank_state();
         let mut s = blank_sensors();
-        est.update(&s, &mut st);
+        feed(&mut est, &s, &mut st);
         assert_eq!(st.contact_source, [ContactSource::Nominal; WHEELS]);
         assert_eq!(st.contact_angle_rad, [0.0; WHEELS]);
 
@@ -387,7 +421,7 @@ mod tests {
         for t in &mut s.tactile {
             t[2] = 0.4;
         }
-        est.update(&s, &mut st);
+        feed(&mut est, &s, &mut st);
         let q = PI / 4.0;
         let expect = |w: Wheel| match Carrier::of(w) {
             Carrier::Body => q,
@@ -406,7 +440,7 @@ mod tests {
         // The left-rear wheel lifts off: its angle is held, even as its bogie turns.
         s.tactile[Wheel::LeftRear.index()] = [0.001; TACTILE_SENSORS];
         s.bogie_rad = [0.35, -0.1];
-        est.update(&s, &mut st);
+        feed(&mut est, &s, &mut st);
         let lr = Wheel::LeftRear.index();
         assert_eq!(st.contact_source[lr], ContactSource::Held);
         assert!((st.contact_angle_rad[lr] - expect(Wheel::LeftRear)).abs() < 1e-12);
@@ -417,7 +451,7 @@ mod tests {
         // An invalid tactile array is held the same way.
         s.valid &= !sensor_valid::tactile(Wheel::Rear.index());
         s.tactile[Wheel::Rear.index()][8] = 1.0;
-        est.update(&s, &mut st);
+        feed(&mut est, &s, &mut st);
         assert_eq!(st.contact_source[Wheel::Rear.index()], ContactSource::Held);
         assert!((st.contact_angle_rad[Wheel::Rear.index()] - q).abs() < 1e-12);
         assert_eq!(st.valid & sensor_valid::tactile(Wheel::Rear.index()), 0);
@@ -448,7 +482,7 @@ mod tests {
                 *r = (*r + sigma * rng.normal() as f32).max(0.0);
             }
             s.tactile[Wheel::LeftRear.index()] = t;
-            est.update(&s, &mut st);
+            feed(&mut est, &s, &mut st);
             sq += (st.contact_angle_rad[Wheel::LeftRear.index()] - truth).powi(2);
         }
         let rms = (sq / 500.0).sqrt().to_degrees();
@@ -463,7 +497,7 @@ mod tests {
         let mut st = blank_state();
         let mut s = blank_sensors();
         s.tactile[Wheel::Front.index()][0] = 0.3;
-        est.update(&s, &mut st);
+        feed(&mut est, &s, &mut st);
         let mut rng = Rng::new(4);
         for _ in 0..1000 {
             // The front wheel in the air: every sensor reads clipped noise, whose sum is often
@@ -471,7 +505,7 @@ mod tests {
             for r in &mut s.tactile[Wheel::Front.index()] {
                 *r = (sigma * rng.normal() as f32).max(0.0);
             }
-            est.update(&s, &mut st);
+            feed(&mut est, &s, &mut st);
             assert_eq!(st.contact_source[Wheel::Front.index()], ContactSource::Held);
             assert_eq!(st.contact_angle_rad[Wheel::Front.index()], 0.0);
         }
@@ -486,14 +520,14 @@ mod tests {
         let rear = Wheel::Rear.index();
         s.tactile[rear][0] = 0.4;
         for _ in 0..10 {
-            est.update(&s, &mut st);
+            feed(&mut est, &s, &mut st);
         }
         // The wheel meets a step: its load moves to 45° forward.
         s.tactile[rear] = [0.0; TACTILE_SENSORS];
         s.tactile[rear][2] = 0.4;
         let mut prev = 0.0;
         for k in 1..=5 {
-            est.update(&s, &mut st);
+            feed(&mut est, &s, &mut st);
             let a = st.contact_angle_rad[rear].to_degrees();
             assert!(a > prev && a <= 45.0 + 1e-9, "tick {k}: {a}");
             if k == 1 {
@@ -512,7 +546,7 @@ mod tests {
         let mut st = blank_state();
         let mut s = driving(0.1, r);
         for _ in 0..50 {
-            est.update(&s, &mut st);
+            feed(&mut est, &s, &mut st);
         }
         // Only the front, rear and the two front bogie wheels touch, and those two have just
         // landed spinning at 6 m/s: two against two, the vote alone would split.
@@ -523,7 +557,7 @@ mod tests {
             s.wheel_rate_rad_s[w.index()] = 6.0 / r;
         }
         for _ in 0..10 {
-            est.update(&s, &mut st);
+            feed(&mut est, &s, &mut st);
             assert!((st.speed_mps - 0.1).abs() < 0.01, "{}", st.speed_mps);
             assert_eq!(st.rejected_wheels, 2);
         }
@@ -535,12 +569,12 @@ mod tests {
         let r = cfg.rover.wheel_radius();
         let mut est = Estimator::new(&cfg);
         let mut st = blank_state();
-        est.update(&driving(0.1, r), &mut st);
+        feed(&mut est, &driving(0.1, r), &mut st);
         // All wheels agree on a sudden 0.6 m/s (beyond the gate): after a short dead-reckoning
         // spell the gate opens and the estimate follows them.
         let s = driving(0.6, r);
         for _ in 0..100 {
-            est.update(&s, &mut st);
+            feed(&mut est, &s, &mut st);
         }
         assert!((st.speed_mps - 0.6).abs() < 0.01, "{}", st.speed_mps);
     }
@@ -562,7 +596,7 @@ mod tests {
                 s.wheel_rate_rad_s[w.index()] = 0.35 / r; // spinning
             }
             for _ in 0..100 {
-                est.update(&s, &mut st);
+                feed(&mut est, &s, &mut st);
             }
             assert!(
                 (st.speed_mps - 0.1).abs() < 1e-3,
@@ -604,7 +638,7 @@ mod tests {
             for g in &mut s.gyro_rad_s {
                 *g += 0.002 + 0.002 * rng.normal();
             }
-            est.update(&s, &mut st);
+            feed(&mut est, &s, &mut st);
             if k > 50 {
                 sq += (st.speed_mps - 0.1).powi(2);
             }
@@ -628,14 +662,14 @@ mod tests {
             s.wheel_rate_rad_s[w.index()] = 1.0 / r;
         }
         for _ in 0..100 {
-            est.update(&s, &mut st);
+            feed(&mut est, &s, &mut st);
         }
         assert!((st.speed_mps - 0.1).abs() < 1e-3, "{}", st.speed_mps);
         assert_eq!(est.wheel_speeds()[Wheel::Front.index()], None);
         // All arrays silent (no tactile hardware): every wheel votes.
         s.tactile = [[0.0; TACTILE_SENSORS]; WHEELS];
         s.wheel_rate_rad_s = [0.1 / r; WHEELS];
-        est.update(&s, &mut st);
+        feed(&mut est, &s, &mut st);
         assert!(est.wheel_speeds().iter().all(|v| v.is_some()));
     }
 
@@ -657,7 +691,7 @@ mod tests {
             for a in &mut n.accel_mps2 {
                 *a += 0.02 * rng.normal();
             }
-            est.update(&n, &mut st);
+            feed(&mut est, &n, &mut st);
         }
         assert!((st.roll_rad - roll).abs() < 0.2f64.to_radians());
         assert!((st.pitch_rad - pitch).abs() < 0.2f64.to_radians());
@@ -673,7 +707,7 @@ mod tests {
         let mut st = blank_state();
         let good = driving(0.1, r);
         for _ in 0..20 {
-            est.update(&good, &mut st);
+            feed(&mut est, &good, &mut st);
         }
         let bad_values = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300];
         for (case, bad) in bad_values.iter().cycle().take(40).enumerate() {
@@ -696,9 +730,9 @@ mod tests {
                     s.bogie_rad = [*bad; 2];
                 }
             }
-            est.update(&s, &mut st);
+            feed(&mut est, &s, &mut st);
             assert!(all_finite(&st), "case {case}: {st:?}");
-            est.update(&good, &mut st);
+            feed(&mut est, &good, &mut st);
             assert!(all_finite(&st), "case {case} recovery");
         }
         assert!((st.speed_mps - 0.1).abs() < 0.05, "{}", st.speed_mps);

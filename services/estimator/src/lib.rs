@@ -33,6 +33,10 @@
 //!   among the rest (`State::rejected_wheels` counts both); the vote is low-passed with
 //!   `estimator.speed_tau_s` around the IMU's forward acceleration. The speed is that of the
 //!   body frame's origin along body x.
+//! - **Readiness** ([`readiness`]): the state is flagged `Initialising` until
+//!   `estimator.settle_samples` consecutive steady samples (after the start, a restart of the
+//!   estimator or of its input, or a gap), then `Valid`, with the attitude and speed started
+//!   from those samples; nothing drives on an `Initialising` state.
 //!
 //! Accuracy against the simulator's ground truth (2 m runs, default noise, type-1 seeds 1–5
 //! and two type-2 terrains, all three controller modes): contact angle RMS 0.3–1.0°, roll
@@ -42,6 +46,7 @@ mod attitude;
 mod contact;
 mod estimator;
 mod kinematics;
+pub mod readiness;
 mod speed;
 #[cfg(test)]
 mod testutil;

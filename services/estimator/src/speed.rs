@@ -162,6 +162,16 @@ impl SpeedFilter {
         }
     }
 
+    /// Starts the filter again at speed `v` (m/s) with no acceleration bias; a non-finite `v`
+    /// leaves it waiting for the next odometry.
+    pub fn reset(&mut self, v: f64) {
+        *self = Self::new(self.tau);
+        if v.is_finite() {
+            self.v = v.clamp(-SPEED_LIMIT_MPS, SPEED_LIMIT_MPS);
+            self.initialised = true;
+        }
+    }
+
     /// The estimated bias of the forward acceleration (m/s²).
     pub fn accel_bias(&self) -> f64 {
         self.bias

@@ -1,5 +1,6 @@
 //! Monotonic time and an absolute-deadline metronome.
 
+use crate::heartbeat::BEAT_SLICE;
 use std::time::Duration;
 
 /// Monotonic clock in nanoseconds (CLOCK_MONOTONIC, shared by all processes of the machine).
@@ -37,23 +38,32 @@ impl Metronome {
     }
 
     /// Sleeps until the next deadline and returns its lateness in ns. Returns early (None) when a
-    /// signal interrupts the sleep.
+    /// signal interrupts the sleep. Beats the process's heartbeat ([`crate::heartbeat`]) at
+    /// least every [`BEAT_SLICE`] while it sleeps.
     pub fn wait(&mut self) -> Option<u64> {
-        let ts = libc::timespec {
-            tv_sec: (self.next_ns / 1_000_000_000) as libc::time_t,
-            tv_nsec: (self.next_ns % 1_000_000_000) as libc::c_long,
-        };
-        // SAFETY: ts is valid; the remaining-time pointer may be null with TIMER_ABSTIME.
-        let rc = unsafe {
-            libc::clock_nanosleep(
-                libc::CLOCK_MONOTONIC,
-                libc::TIMER_ABSTIME,
-                &ts,
-                std::ptr::null_mut(),
-            )
-        };
-        if rc == libc::EINTR {
-            return None;
+        loop {
+            crate::heartbeat::beat();
+            let slice_end = monotonic_ns().saturating_add(BEAT_SLICE.as_nanos() as u64);
+            let until = self.next_ns.min(slice_end);
+            let ts = libc::timespec {
+                tv_sec: (until / 1_000_000_000) as libc::time_t,
+                tv_nsec: (until % 1_000_000_000) as libc::c_long,
+            };
+            // SAFETY: ts is valid; the remaining-time pointer may be null with TIMER_ABSTIME.
+            let rc = unsafe {
+                libc::clock_nanosleep(
+                    libc::CLOCK_MONOTONIC,
+                    libc::TIMER_ABSTIME,
+                    &ts,
+                    std::ptr::null_mut(),
+                )
+            };
+            if rc == libc::EINTR {
+                return None;
+            }
+            if until == self.next_ns {
+                break;
+            }
         }
         let now = monotonic_ns();
         let late = now.saturating_sub(self.next_ns);

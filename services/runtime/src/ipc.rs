@@ -2,6 +2,7 @@
 //! opened here with the same settings, so every process (and a restarted one) agrees on them.
 //! Both are of the stack's service variant ([`StackService`]: futex wake-ups).
 
+use crate::heartbeat::{self, BEAT_SLICE};
 use crate::service::StackService;
 use crate::{RuntimeError, resources::iceoryx_config, signals::terminating};
 use iceoryx2::port::listener::Listener;
@@ -360,18 +361,21 @@ impl<T: Payload> Input<T> {
     }
 
     /// Waits for a sample or the timeout, woken by its event (with [`Input::set_spin`], after
-    /// checking for it that long first). Returns at once when a sample is already waiting.
+    /// checking for it that long first). Returns at once when a sample is already waiting. Beats
+    /// the process's heartbeat ([`crate::heartbeat`]) at least every [`BEAT_SLICE`] while it
+    /// waits.
     pub fn wait(&mut self, timeout: Duration) -> Result<Wake, RuntimeError> {
+        heartbeat::beat();
         if terminating() {
             return Ok(Wake::Terminate);
         }
         if self.has_samples()? {
             return Ok(Wake::Input);
         }
+        let start = Instant::now();
         if !self.spin.is_zero() {
-            let t0 = Instant::now();
             let spin = self.spin.min(timeout);
-            while t0.elapsed() < spin {
+            while start.elapsed() < spin {
                 std::hint::spin_loop();
                 if self.has_samples()? {
                     return Ok(Wake::Input);
@@ -385,16 +389,24 @@ impl<T: Payload> Input<T> {
                 message: "a reader has no wake-up to wait for".into(),
             });
         };
-        let r = listener.timed_wait(|_| {}, timeout);
-        if terminating() {
-            return Ok(Wake::Terminate);
-        }
-        if let Err(e) = r {
-            return Err(RuntimeError::Io {
-                op: "wait",
-                service: self.service.clone(),
-                message: format!("{e:?}"),
-            });
+        loop {
+            let left = timeout.saturating_sub(start.elapsed());
+            let mut woken = false;
+            let r = listener.timed_wait(|_| woken = true, left.min(BEAT_SLICE));
+            if terminating() {
+                return Ok(Wake::Terminate);
+            }
+            if let Err(e) = r {
+                return Err(RuntimeError::Io {
+                    op: "wait",
+                    service: self.service.clone(),
+                    message: format!("{e:?}"),
+                });
+            }
+            if woken || start.elapsed() >= timeout {
+                break;
+            }
+            heartbeat::beat();
         }
         // Drain any further wake-ups so the next wait blocks until a new event.
         let _ = listener.try_wait(|_| {});

@@ -23,6 +23,7 @@
 mod clock;
 mod error;
 mod futex;
+pub mod heartbeat;
 mod ipc;
 mod process;
 mod resources;
@@ -31,7 +32,10 @@ mod signals;
 
 pub use clock::{Metronome, monotonic_ns};
 pub use error::RuntimeError;
+pub use heartbeat::{HEARTBEAT_ENV, Heartbeat};
 pub use ipc::{Input, Output, Payload, Runtime, Wake};
-pub use process::{allowed_cpus, die_with_parent, incarnation, pin_to_cpus};
+pub use process::{
+    RESUME_TICK_ENV, allowed_cpus, die_with_parent, first_tick, incarnation, pin_to_cpus,
+};
 pub use resources::{alive_nodes, cleanup_dead_nodes, cleanup_run, iceoryx_config, run_files};
 pub use signals::{install_termination_handler, request_termination, terminating};

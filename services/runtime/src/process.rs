@@ -32,6 +32,28 @@ pub fn incarnation() -> u64 {
     ((std::process::id() as u64) << 32) | (restarts & 0xffff_ffff)
 }
 
+/// The environment variable with which the launcher tells a restarted metronome where its
+/// predecessor's tick count stood: `<tick>@<monotonic ns of that tick>`.
+pub const RESUME_TICK_ENV: &str = "ROVER_RESUME_TICK";
+
+/// The tick a metronome process starts counting from at monotonic time `now_ns`: 0 for a first
+/// start, and for a restart ([`RESUME_TICK_ENV`]) the predecessor's last tick plus the periods
+/// since it (at least one), so that every tick number of the run stays unique and increasing.
+pub fn first_tick(period_ns: u64, now_ns: u64) -> u64 {
+    let Some((tick, at)) = std::env::var(RESUME_TICK_ENV)
+        .ok()
+        .and_then(|v| parse_resume(&v))
+    else {
+        return 0;
+    };
+    tick + (now_ns.saturating_sub(at) / period_ns.max(1)).max(1)
+}
+
+fn parse_resume(v: &str) -> Option<(u64, u64)> {
+    let (tick, at) = v.split_once('@')?;
+    Some((tick.trim().parse().ok()?, at.trim().parse().ok()?))
+}
+
 /// The CPU cores the calling thread may run on now (Linux `sched_getaffinity`), ascending.
 pub fn allowed_cpus() -> Vec<u32> {
     // SAFETY: the set is a plain bitmask owned here; the kernel writes at most its size.
@@ -84,6 +106,13 @@ pub fn pin_to_cpus(cpus: &[u32]) -> Result<(), RuntimeError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_resume_point_reads_as_tick_and_stamp() {
+        assert_eq!(parse_resume("812@123456789"), Some((812, 123_456_789)));
+        assert_eq!(parse_resume("812"), None);
+        assert_eq!(parse_resume("x@1"), None);
+    }
 
     #[test]
     fn pinning_to_an_allowed_core_restricts_the_process_and_a_missing_core_is_refused() {

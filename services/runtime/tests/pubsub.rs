@@ -19,6 +19,8 @@ fn state(tick: u64) -> State {
         speed_mps: 0.1,
         valid: 0,
         rejected_wheels: 0,
+        status: shm_types::EstimateStatus::Valid,
+        reserved: 0,
     }
 }
 
