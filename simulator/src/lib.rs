@@ -141,7 +141,7 @@ pub use error::SimError;
 pub use preview::{PreviewInfo, preview};
 pub use sim::{
     BRAKE_HOLD_BELOW_RAD_S, DROP_CLEARANCE_M, FORK_DAMPING, GRAVITY, PREDICTION_M,
-    ROLLING_EPS_RAD_S, Simulator,
+    ROLLING_EPS_RAD_S, Simulator, check_start_on_terrain,
 };
 pub use terrain::{Ground, HeightGrid, Profile, Terrain};
 

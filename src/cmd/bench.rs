@@ -44,8 +44,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 quiet: true,
             },
         )?;
-        if !stack.finished {
-            bail!("the stack run did not finish: {}", stack.end_reason);
+        if !stack.finished() {
+            bail!("the stack run did not finish: {}", stack.outcome_reason);
         }
         runs.push((delay, stack));
     }

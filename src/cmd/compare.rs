@@ -104,8 +104,12 @@ pub fn compare(base: &LaunchConfig, modes: &[ControllerMode], jobs: usize) -> Re
     let mut summaries = BTreeMap::new();
     for (mode, r) in modes.iter().zip(results) {
         let s = r.expect("every mode ran")?;
-        if !s.finished {
-            bail!("the {} run did not finish: {}", mode.as_str(), s.end_reason);
+        if !s.finished() {
+            bail!(
+                "the {} run did not finish: {}",
+                mode.as_str(),
+                s.outcome_reason
+            );
         }
         summaries.insert(mode.as_str().to_string(), s);
     }

@@ -1,32 +1,40 @@
 //! `rover launch`: run a scenario from a launch description and report on it.
 //!
-//! The launcher spawns `rover run <name>` per enabled process (own process group, killed with
-//! the launcher), watches progress on `sim/truth`, restarts children by policy, ends the run when
-//! the simulator reports the scenario finished, stops everything, removes the run's shared-memory
-//! resources and prints the summary.
+//! The launcher checks what the launch description names on this machine (terrain, start
+//! footprint, trace path, cores), spawns `rover run <name>` per enabled process (own process
+//! group, killed with the launcher), watches progress on `sim/truth` and each child's heartbeat,
+//! restarts children by policy (a hung child is killed first), and ends the run with a true
+//! outcome: the simulator's end (finished, time limit, fell off), a required process gone for
+//! good (aborted), or SIGINT/SIGTERM (interrupted). It then stops everything without losing
+//! the trace's tail, removes the run's shared-memory resources and prints the summary.
 
 mod summary;
 mod supervisor;
+mod watch;
 
-pub use summary::{Summary, quantiles};
+pub use summary::{Outcome, RunEvent, Summary, quantiles};
 
 use crate::cmd::common::LaunchArgs;
 use anyhow::{Context, Result, bail};
 use rover_config::{LaunchConfig, TerrainKind};
 use rover_runtime::{Runtime, alive_nodes, cleanup_dead_nodes, cleanup_run, terminating};
-use shm_types::{HW_MOTORS, HwMotors, SENSORS, SIM_TRUTH, Sensors, SimTruth};
+use shm_types::RunEnd;
 use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use supervisor::{Event, Supervisor};
+use watch::Watch;
 
 /// How often the launcher looks at its children and the run's progress. It reads the topics it
 /// watches without being woken by them: a wake-up of its own every control tick took CPU from
 /// the control chain (2–3% of a lockstep run).
 const SUPERVISE_PERIOD: Duration = Duration::from_millis(10);
-/// Samples the launcher's watch keeps per topic; it reads only the latest.
-const WATCH_BUFFER: usize = 2;
+/// After the clock is paused at the end, the time the chain gets to answer the last tick before
+/// the recorder drains and stops.
+const DRAIN: Duration = Duration::from_millis(50);
+/// SIGTERM to SIGKILL.
+const GRACE: Duration = Duration::from_secs(3);
 
 /// `rover launch [FILE] [--set k=v]... [--summary-json PATH]`
 #[derive(clap::Args, Debug)]
@@ -37,7 +45,7 @@ pub struct LaunchCmd {
     #[arg(long, value_name = "PATH")]
     summary_json: Option<PathBuf>,
     /// Directory for the resolved launch file, the children's logs and their PIDs
-    /// (default: a fresh directory under the system temp dir, removed after a clean run).
+    /// (default: a fresh directory under the system temp dir, removed after a finished run).
     #[arg(long, value_name = "DIR")]
     run_dir: Option<PathBuf>,
     /// No live status line.
@@ -54,7 +62,7 @@ pub struct Options {
     pub quiet: bool,
 }
 
-/// Entry point of `rover launch`.
+/// Entry point of `rover launch`: exits non-zero unless the run finished.
 pub fn run(c: &LaunchCmd) -> Result<()> {
     let cfg = c.launch.load()?;
     let summary = execute(
@@ -68,8 +76,12 @@ pub fn run(c: &LaunchCmd) -> Result<()> {
     if let Some(path) = &c.summary_json {
         write_json(path, &summary)?;
     }
-    if !summary.finished {
-        bail!("run did not finish: {}", summary.end_reason);
+    if !summary.finished() {
+        bail!(
+            "run {}: {}",
+            summary.outcome.as_str(),
+            summary.outcome_reason
+        );
     }
     Ok(())
 }
@@ -83,7 +95,9 @@ pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
     std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))
 }
 
-/// Checks what the launch description names on this machine: files, directories, CPU cores.
+/// Checks what the launch description names on this machine before anything starts: the
+/// terrain (its file, and that it covers the rover's start footprint), the trace's path, the
+/// CPU cores.
 fn check_machine(cfg: &LaunchConfig) -> Result<()> {
     if matches!(
         cfg.terrain.kind,
@@ -95,6 +109,10 @@ fn check_machine(cfg: &LaunchConfig) -> Result<()> {
             cfg.terrain.file
         );
     }
+    if cfg.enabled("simulator") {
+        let terrain = simulator::Terrain::from_config(&cfg.terrain)?;
+        simulator::check_start_on_terrain(cfg, &terrain)?;
+    }
     let allowed = rover_runtime::allowed_cpus();
     for (i, p) in cfg.processes.iter().enumerate() {
         if let Some(c) = p.cpus.iter().find(|c| !allowed.contains(c)) {
@@ -105,21 +123,40 @@ fn check_machine(cfg: &LaunchConfig) -> Result<()> {
         }
     }
     if cfg.enabled("recorder") {
-        let p = Path::new(&cfg.recorder.path);
-        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).with_context(|| {
-                format!("recorder.path: cannot create directory {}", dir.display())
-            })?;
-        }
+        check_trace_path(Path::new(&cfg.recorder.path))?;
     }
     Ok(())
 }
 
-/// The latest samples the launcher watches.
-struct Watch {
-    truth: rover_runtime::Input<SimTruth>,
-    motors: rover_runtime::Input<HwMotors>,
-    sensors: rover_runtime::Input<Sensors>,
+/// The trace's path must name a file in a directory this user can write (created if missing).
+fn check_trace_path(p: &Path) -> Result<()> {
+    if p.is_dir() || cfg_path_ends_in_separator(p) {
+        bail!(
+            "recorder.path: `{}` is a directory; name the trace file, e.g. `{}`",
+            p.display(),
+            p.join("latest.mcap").display()
+        );
+    }
+    let dir = p
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("recorder.path: cannot create directory {}", dir.display()))?;
+    let probe = dir.join(format!(".rover-write-probe-{}", std::process::id()));
+    std::fs::File::create(&probe).with_context(|| {
+        format!(
+            "recorder.path: cannot write in {} (for `{}`)",
+            dir.display(),
+            p.display()
+        )
+    })?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+fn cfg_path_ends_in_separator(p: &Path) -> bool {
+    p.as_os_str().to_string_lossy().ends_with('/')
 }
 
 /// Runs one scenario to its end and returns its summary.
@@ -146,18 +183,15 @@ pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
 
     rover_runtime::install_termination_handler();
     let rt = Runtime::new(prefix, "launcher")?;
-    let mut watch = Watch {
-        truth: rt.reader(&SIM_TRUTH, WATCH_BUFFER)?,
-        motors: rt.reader(&HW_MOTORS, WATCH_BUFFER)?,
-        sensors: rt.reader(&SENSORS, WATCH_BUFFER)?,
-    };
+    let mut watch = Watch::new(&rt)?;
 
     let entries: Vec<_> = cfg
         .process_table()
         .into_iter()
         .filter(|p| p.enabled)
         .collect();
-    let mut sup = Supervisor::new(entries, &resolved, &run_dir)?;
+    let startup = Duration::from_secs_f64(cfg.stack.startup_timeout_s);
+    let mut sup = Supervisor::new(entries, &resolved, &run_dir, startup)?;
     let started = Instant::now();
     sup.start_all()?;
     write_pids(&run_dir, &sup)?;
@@ -167,43 +201,41 @@ pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
         run_dir.display()
     );
 
-    let (reason, ok) = supervise(cfg, &mut sup, &mut watch, &run_dir, opts.quiet)?;
-    sup.stop_all(Duration::from_secs(3));
+    let mut events = Vec::new();
+    let end = supervise(
+        cfg,
+        &mut sup,
+        &mut watch,
+        &run_dir,
+        opts.quiet,
+        &mut events,
+        started,
+    )?;
+    sup.stop_all(DRAIN, GRACE);
     let wall = started.elapsed().as_secs_f64();
-    let truth = watch.truth.latest()?;
-    let motors = watch.motors.latest()?;
-    let metronome = watch
-        .sensors
-        .latest()?
-        .map_or(0, |s| s.missed_periods as u64);
+    watch.look()?;
     let restarts: BTreeMap<String, u32> = sup
         .procs
         .iter()
         .map(|p| (p.entry.name.clone(), p.restarts))
         .collect();
     drop(sup);
-    drop(watch);
-    drop(rt);
     let removed = cleanup_run(prefix);
     tracing::debug!("removed {removed} leftover files of the run");
-    if ok && temp_dir {
+    let finished = end.0 == Outcome::Finished;
+    if finished && temp_dir {
         let _ = std::fs::remove_dir_all(&run_dir);
-    } else if !ok {
+    } else if !finished {
         tracing::warn!("process logs kept in {}", run_dir.display());
     }
-    let mut summary = Summary::new(
-        cfg,
-        truth.as_ref(),
-        motors.as_ref(),
-        metronome,
-        restarts,
-        wall,
-        &reason,
-    );
+    let mut summary = Summary::new(cfg, &watch, restarts, wall, end, events);
+    drop(watch);
+    drop(rt);
+    cleanup_run(prefix);
     if cfg.enabled("recorder") {
         match recorder::read_trace(Path::new(&cfg.recorder.path)) {
             Ok(trace) => summary.add_trace_stats(&trace),
-            Err(e) => tracing::warn!("cannot read the trace for torque statistics: {e}"),
+            Err(e) => tracing::warn!("cannot read the trace for its statistics: {e}"),
         }
     }
     Ok(summary)
@@ -217,68 +249,123 @@ fn write_pids(run_dir: &Path, sup: &Supervisor) -> Result<()> {
     Ok(())
 }
 
-/// Watches the run until it ends; returns (reason, finished cleanly).
+/// Watches the run until it ends; returns the outcome and why.
 fn supervise(
     cfg: &LaunchConfig,
     sup: &mut Supervisor,
     watch: &mut Watch,
     run_dir: &Path,
     quiet: bool,
-) -> Result<(String, bool)> {
+    events: &mut Vec<RunEvent>,
+    started: Instant,
+) -> Result<(Outcome, String)> {
     let prefix = cfg.stack.prefix.clone();
     let startup = Duration::from_secs_f64(cfg.stack.startup_timeout_s);
     let stall = Duration::from_secs_f64((8.0 * cfg.stack.lockstep_timeout_ms / 1000.0).max(10.0));
+    let period_ns = (cfg.stack.control_dt() * 1e9) as u64;
     let tty = !quiet && std::io::stderr().is_terminal();
     let mut last_tick: Option<u64> = None;
     let mut last_progress = Instant::now();
-    let mut finished_at: Option<Instant> = None;
+    let mut ended_at: Option<Instant> = None;
     let mut last_status = Instant::now();
     let mut last_log = Instant::now();
-    loop {
+    let end = loop {
         if terminating() {
-            return Ok(("interrupted".into(), false));
+            break (
+                Outcome::Interrupted,
+                "SIGINT or SIGTERM stopped the launcher".to_string(),
+            );
         }
         std::thread::sleep(SUPERVISE_PERIOD);
-        let truth = watch.truth.latest()?;
-        let motors = watch.motors.latest()?;
-        let _ = watch.sensors.latest()?;
-
-        for ev in sup.poll(|_| cleanup_dead_nodes(&prefix))? {
-            match ev {
+        watch.look()?;
+        let sensors = watch.sensors;
+        let polled = sup.poll(|name| {
+            cleanup_dead_nodes(&prefix);
+            // A restarted metronome goes on from its predecessor's tick count.
+            match (name, sensors) {
+                ("sensor", Some(s)) if period_ns > 0 => vec![(
+                    rover_runtime::RESUME_TICK_ENV.to_string(),
+                    format!("{}@{}", s.header.tick, s.header.stamp_ns),
+                )],
+                _ => Vec::new(),
+            }
+        })?;
+        for ev in polled {
+            let t_s = started.elapsed().as_secs_f64();
+            let (process, event, detail) = match &ev {
                 Event::Exited {
                     name,
                     status,
                     will_restart,
-                } => tracing::warn!(
-                    "{name} exited ({status}){}",
-                    if will_restart { "; restarting" } else { "" }
-                ),
+                } => {
+                    tracing::warn!(
+                        "{name} exited ({status}){}",
+                        if *will_restart { "; restarting" } else { "" }
+                    );
+                    (name, "exited", status.clone())
+                }
+                Event::Hung { name, pid, silent } => {
+                    tracing::warn!(
+                        "{name} (pid {pid}) made no progress for {} ms: killing it",
+                        silent.as_millis()
+                    );
+                    (
+                        name,
+                        "hung",
+                        format!("pid {pid}, {} ms", silent.as_millis()),
+                    )
+                }
                 Event::Restarted { name, pid, count } => {
                     tracing::warn!("restarted {name} (pid {pid}, restart {count})");
                     write_pids(run_dir, sup)?;
+                    (name, "restarted", format!("pid {pid}, restart {count}"))
                 }
-            }
+            };
+            events.push(RunEvent {
+                t_s,
+                process: process.clone(),
+                event: event.into(),
+                detail,
+            });
         }
-        if let Some(p) = sup.procs.iter().find(|p| p.entry.name == "simulator")
-            && let Some(why) = &p.gave_up
-        {
-            return Ok((format!("simulator exited ({why})"), false));
+        if let Some((name, why)) = sup.required_gone() {
+            let reason = format!("{name} is gone for good: {why}");
+            events.push(RunEvent {
+                t_s: started.elapsed().as_secs_f64(),
+                process: name.to_string(),
+                event: "gave_up".into(),
+                detail: why.to_string(),
+            });
+            break (Outcome::Aborted, reason);
         }
 
-        if let Some(t) = &truth {
+        if let Some(t) = &watch.truth {
             if last_tick != Some(t.header.tick) {
                 last_tick = Some(t.header.tick);
                 last_progress = Instant::now();
             }
-            if t.end != shm_types::RunEnd::Running {
-                let since = *finished_at.get_or_insert_with(Instant::now);
-                let chain_done = motors.is_some_and(|m| m.header.tick >= t.header.tick)
+            if t.end != RunEnd::Running {
+                let since = *ended_at.get_or_insert_with(Instant::now);
+                let chain_done = watch.motors.is_some_and(|m| m.header.tick >= t.header.tick)
                     || !sup.running("motor-driver");
                 if chain_done || since.elapsed() > Duration::from_secs(1) {
-                    if tty {
-                        eprintln!();
-                    }
-                    return Ok(("finished".into(), true));
+                    break match t.end {
+                        RunEnd::Finished => (Outcome::Finished, "finished".to_string()),
+                        RunEnd::TimeLimit => (
+                            Outcome::TimeLimit,
+                            format!(
+                                "stack.duration_s = {} s ran out at {:.3} m of stack.distance_m = {} m",
+                                cfg.stack.duration_s, t.distance_m, cfg.stack.distance_m
+                            ),
+                        ),
+                        _ => (
+                            Outcome::FellOff,
+                            format!(
+                                "the rover left the terrain at [{:.3}, {:.3}, {:.3}] m after {:.3} m",
+                                t.position_m[0], t.position_m[1], t.position_m[2], t.distance_m
+                            ),
+                        ),
+                    };
                 }
             }
             if tty && last_status.elapsed() > Duration::from_millis(200) {
@@ -307,11 +394,18 @@ fn supervise(
         let limit = if last_tick.is_none() { startup } else { stall };
         if last_progress.elapsed() > limit {
             let what = if last_tick.is_none() {
-                "no simulator tick arrived within stack.startup_timeout_s"
+                "no simulator tick arrived within stack.startup_timeout_s".to_string()
             } else {
-                "the simulation stalled"
+                format!(
+                    "the simulation stalled: no new tick for {:.0} s",
+                    limit.as_secs_f64()
+                )
             };
-            return Ok((what.into(), false));
+            break (Outcome::Aborted, what);
         }
+    };
+    if tty {
+        eprintln!();
     }
+    Ok(end)
 }

@@ -1,9 +1,52 @@
 //! The end-of-run summary: what scripts read (`--summary-json`) and what a person sees.
 
+use super::watch::Watch;
 use rover_config::LaunchConfig;
 use serde::Serialize;
-use shm_types::{HwMotors, SimTruth, WHEEL_NAMES, WHEELS};
+use shm_types::{WHEEL_NAMES, WHEELS};
 use std::collections::BTreeMap;
+
+/// How a run ended. Only [`Outcome::Finished`] is a success.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// The distance (or, with none set, the duration) was reached, on the terrain.
+    Finished,
+    /// The duration ran out before the distance was reached.
+    TimeLimit,
+    /// The rover left the terrain's extent or dropped below its surface.
+    FellOff,
+    /// A required process gave up or could not start, or the simulation stalled.
+    Aborted,
+    /// SIGINT or SIGTERM stopped the launcher.
+    Interrupted,
+}
+
+impl Outcome {
+    /// The name used in the JSON and the text.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Finished => "finished",
+            Self::TimeLimit => "time_limit",
+            Self::FellOff => "fell_off",
+            Self::Aborted => "aborted",
+            Self::Interrupted => "interrupted",
+        }
+    }
+}
+
+/// One thing the supervisor did or saw, for the summary.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RunEvent {
+    /// Wall time since the processes were started (s).
+    pub t_s: f64,
+    /// The process.
+    pub process: String,
+    /// `exited`, `hung`, `restarted` or `gave_up`.
+    pub event: String,
+    /// Exit status and the process's own error message, or the new PID.
+    pub detail: String,
+}
 
 /// Numbers of one run, taken from the last ground-truth, motor and sensor samples.
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -30,8 +73,10 @@ pub struct Summary {
     pub wheel_slip_m: [f64; WHEELS],
     /// Final body position (world, m).
     pub final_position_m: [f64; 3],
-    /// Motor-driver deadline misses plus metronome periods skipped.
+    /// Motor-driver deadline misses plus metronome periods skipped, over every incarnation.
     pub missed_deadlines: u64,
+    /// Entries of the motor driver into its safe state, over every incarnation.
+    pub safe_state_entries: u64,
     /// Ticks the simulator stepped without a motor command.
     pub missed_commands: u64,
     /// Process restarts.
@@ -59,25 +104,25 @@ pub struct Summary {
     pub wall_time_s: f64,
     /// Simulated seconds per wall-clock second.
     pub realtime_factor: f64,
-    /// Whether the scenario's end condition was reached.
-    pub finished: bool,
-    /// Why the run ended.
-    pub end_reason: String,
+    /// How the run ended.
+    pub outcome: Outcome,
+    /// Why, in words (the process and its own message, for `aborted`).
+    pub outcome_reason: String,
+    /// What the supervisor did, in order.
+    pub events: Vec<RunEvent>,
 }
 
 impl Summary {
-    /// Builds the summary from the last samples seen.
-    #[allow(clippy::too_many_arguments)]
+    /// Builds the summary from what the launcher's watch saw.
     pub fn new(
         cfg: &LaunchConfig,
-        truth: Option<&SimTruth>,
-        motors: Option<&HwMotors>,
-        metronome_missed: u64,
+        watch: &Watch,
         restarts: BTreeMap<String, u32>,
         wall_time_s: f64,
-        end_reason: &str,
+        (outcome, outcome_reason): (Outcome, String),
+        events: Vec<RunEvent>,
     ) -> Self {
-        let (distance, time, ticks, slip, pos, missed_cmd, energy, finished) = match truth {
+        let (distance, time, ticks, slip, pos, missed_cmd, energy) = match &watch.truth {
             Some(t) => (
                 t.distance_m,
                 t.time_s,
@@ -86,11 +131,10 @@ impl Summary {
                 t.position_m,
                 t.missed_commands,
                 t.motor_energy_j,
-                t.end != shm_types::RunEnd::Running,
             ),
-            None => (0.0, 0.0, 0, [0.0; WHEELS], [0.0; 3], 0, 0.0, false),
+            None => (0.0, 0.0, 0, [0.0; WHEELS], [0.0; 3], 0, 0.0),
         };
-        let missed = motors.map_or(0, |m| m.missed_deadlines) + metronome_missed;
+        let missed = watch.driver.total(0) + watch.metronome.total(0);
         Self {
             controller_mode: cfg.controller.mode.as_str().into(),
             stack_mode: format!("{:?}", cfg.stack.mode).to_lowercase(),
@@ -104,6 +148,7 @@ impl Summary {
             wheel_slip_m: slip,
             final_position_m: pos,
             missed_deadlines: missed,
+            safe_state_entries: watch.driver.total(1),
             missed_commands: missed_cmd,
             restarts: restarts.values().sum(),
             restarts_by_process: restarts,
@@ -124,13 +169,38 @@ impl Summary {
             } else {
                 0.0
             },
-            finished,
-            end_reason: end_reason.into(),
+            outcome,
+            outcome_reason,
+            events,
         }
     }
 
-    /// Adds what the recorded trace shows: applied motor torques, chain latency, ticking time.
+    /// Whether the run finished (the only successful outcome).
+    pub fn finished(&self) -> bool {
+        self.outcome == Outcome::Finished
+    }
+
+    /// Adds what the recorded trace shows: applied motor torques, chain latency, ticking time,
+    /// ticks missing per topic, and the driver's and metronome's counters over every
+    /// incarnation (exact where the watch may have missed an incarnation's last samples).
     pub fn add_trace_stats(&mut self, trace: &recorder::Trace) {
+        let mut driver = super::watch::Tally::default();
+        for m in trace.messages(shm_types::HW_MOTORS.name) {
+            let v = &m.value;
+            let n = |k: &str| v[k].as_u64().unwrap_or(0);
+            let inc = v["header"]["incarnation"].as_u64().unwrap_or(0);
+            driver.record(inc, &[n("missed_deadlines"), n("safe_entries")]);
+        }
+        let mut metronome = super::watch::Tally::default();
+        for m in trace.messages(shm_types::SENSORS.name) {
+            let v = &m.value;
+            let inc = v["header"]["incarnation"].as_u64().unwrap_or(0);
+            metronome.record(inc, &[v["missed_periods"].as_u64().unwrap_or(0)]);
+        }
+        self.missed_deadlines = self
+            .missed_deadlines
+            .max(driver.total(0) + metronome.total(0));
+        self.safe_state_entries = self.safe_state_entries.max(driver.total(1));
         let mut sum = 0.0;
         let mut n = 0usize;
         let mut peak: f64 = 0.0;
@@ -172,8 +242,11 @@ impl Summary {
             self.controller_mode,
             self.terrain,
             self.seed,
-            self.end_reason
+            self.outcome.as_str()
         ));
+        if self.outcome != Outcome::Finished {
+            s.push_str(&format!("  why             {}\n", self.outcome_reason));
+        }
         s.push_str(&format!(
             "  distance        {:8.3} m in {:.2} s simulated ({} ticks), {:.2} s wall, {:.1}x real time\n",
             self.distance_m, self.duration_s, self.ticks, self.wall_time_s, self.realtime_factor
@@ -190,8 +263,12 @@ impl Summary {
             s.push_str(&format!("    {name:<12}  {:8.4} m\n", self.wheel_slip_m[i]));
         }
         s.push_str(&format!(
-            "  motor energy    {:8.3} J\n  missed deadlines {} (commands missing at the simulator: {}), restarts {}\n",
-            self.motor_energy_j, self.missed_deadlines, self.missed_commands, self.restarts
+            "  motor energy    {:8.3} J\n  missed deadlines {} (commands missing at the simulator: {}), safe-state entries {}, restarts {}\n",
+            self.motor_energy_j,
+            self.missed_deadlines,
+            self.missed_commands,
+            self.safe_state_entries,
+            self.restarts
         ));
         if let (Some(mean), Some(peak)) = (self.mean_abs_torque_nm, self.peak_abs_torque_nm) {
             s.push_str(&format!(
@@ -201,6 +278,12 @@ impl Summary {
         if let Some([med, p99, max]) = self.latency_us {
             s.push_str(&format!(
                 "  latency         sensor sample to motor command: median {med:.0} µs, p99 {p99:.0} µs, max {max:.0} µs\n"
+            ));
+        }
+        for e in &self.events {
+            s.push_str(&format!(
+                "  {:>7.2} s       {} {}: {}\n",
+                e.t_s, e.process, e.event, e.detail
             ));
         }
         if !self.mcap.is_empty() {

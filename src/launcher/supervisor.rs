@@ -1,12 +1,26 @@
-//! Child processes: spawned in their own process group with a parent-death guard, restarted by
-//! policy with backoff, stopped with SIGTERM then SIGKILL.
+//! Child processes: spawned in their own process group with a parent-death guard, watched for
+//! progress through their heartbeats, restarted by policy with backoff, stopped in an order
+//! that loses nothing of the trace.
 
 use anyhow::{Context, Result};
 use rover_config::{ProcessEntry, RestartPolicy};
+use rover_runtime::{HEARTBEAT_ENV, Heartbeat};
+use std::io::{Read, Seek, SeekFrom};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
+
+/// The first restart's delay; it doubles with each restart of a process that died within
+/// [`QUICK_DEATH`] of its start (a crash loop), up to [`MAX_BACKOFF`], and is back to this after a
+/// process that ran longer.
+const FIRST_BACKOFF: Duration = Duration::from_millis(100);
+/// See [`FIRST_BACKOFF`].
+const QUICK_DEATH: Duration = Duration::from_secs(1);
+/// See [`FIRST_BACKOFF`].
+const MAX_BACKOFF: Duration = Duration::from_millis(1600);
+/// The longest line of a child's log quoted in an event.
+const MAX_QUOTE: usize = 600;
 
 /// One supervised process.
 #[derive(Debug)]
@@ -17,21 +31,46 @@ pub struct Supervised {
     /// Restarts so far.
     pub restarts: u32,
     restart_at: Option<Instant>,
-    /// Set once it exited and will not be restarted.
+    backoff: Duration,
+    /// Set once it exited and will not be restarted: why.
     pub gave_up: Option<String>,
+    started: Instant,
+    /// Where this incarnation's lines of the log start.
+    log_offset: u64,
+    beat: Option<Watch>,
+    /// Set when the launcher killed it for a hang: how long it had made no progress.
+    hung: Option<Duration>,
+}
+
+/// The launcher's view of a child's heartbeat.
+#[derive(Debug)]
+struct Watch {
+    file: PathBuf,
+    heartbeat: Heartbeat,
+    count: u64,
+    since: Instant,
 }
 
 /// What happened to a child since the last poll.
-#[derive(Debug)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Event {
-    /// It exited; it will be restarted at the given time.
+    /// It exited.
     Exited {
         /// Process name.
         name: String,
-        /// How it ended.
+        /// How it ended, with its own last error message when it printed one.
         status: String,
         /// Whether a restart is scheduled.
         will_restart: bool,
+    },
+    /// It made no progress for longer than its `hang_timeout_ms` and was killed.
+    Hung {
+        /// Process name.
+        name: String,
+        /// Its PID.
+        pid: u32,
+        /// How long it had made no progress.
+        silent: Duration,
     },
     /// It was started again.
     Restarted {
@@ -49,7 +88,8 @@ pub enum Event {
 pub struct Supervisor {
     exe: PathBuf,
     launch_file: PathBuf,
-    log_dir: PathBuf,
+    run_dir: PathBuf,
+    startup_timeout: Duration,
     /// The children, in start order.
     pub procs: Vec<Supervised>,
 }
@@ -62,18 +102,42 @@ fn describe(status: ExitStatus) -> String {
     }
 }
 
-fn failed(status: ExitStatus) -> bool {
-    !status.success()
+/// The last `error: …` line a child wrote to its log since `offset` (its own message: what
+/// `rover run` prints when it fails).
+fn last_error(log: &Path, offset: u64) -> Option<String> {
+    let mut f = std::fs::File::open(log).ok()?;
+    f.seek(SeekFrom::Start(offset)).ok()?;
+    let mut text = String::new();
+    f.take(1 << 20).read_to_string(&mut text).ok()?;
+    let line = text.lines().rev().find(|l| l.starts_with("error: "))?;
+    let mut line = line.to_string();
+    if line.len() > MAX_QUOTE {
+        let mut cut = MAX_QUOTE;
+        while !line.is_char_boundary(cut) {
+            cut -= 1;
+        }
+        line.truncate(cut);
+        line.push('…');
+    }
+    Some(line)
 }
 
 impl Supervisor {
-    /// Prepares the children of a run (nothing is started yet).
-    pub fn new(entries: Vec<ProcessEntry>, launch_file: &Path, log_dir: &Path) -> Result<Self> {
+    /// Prepares the children of a run (nothing is started yet); logs and heartbeats go into
+    /// `run_dir`.
+    pub fn new(
+        entries: Vec<ProcessEntry>,
+        launch_file: &Path,
+        run_dir: &Path,
+        startup_timeout: Duration,
+    ) -> Result<Self> {
         let exe = std::env::current_exe().context("locating the rover executable")?;
+        let now = Instant::now();
         Ok(Self {
             exe,
             launch_file: launch_file.to_path_buf(),
-            log_dir: log_dir.to_path_buf(),
+            run_dir: run_dir.to_path_buf(),
+            startup_timeout,
             procs: entries
                 .into_iter()
                 .map(|entry| Supervised {
@@ -81,26 +145,45 @@ impl Supervisor {
                     child: None,
                     restarts: 0,
                     restart_at: None,
+                    backoff: FIRST_BACKOFF,
                     gave_up: None,
+                    started: now,
+                    log_offset: 0,
+                    beat: None,
+                    hung: None,
                 })
                 .collect(),
         })
     }
 
-    fn spawn(&self, name: &str, restarts: u32) -> Result<Child> {
+    fn log_path(&self, name: &str) -> PathBuf {
+        self.run_dir.join(format!("{name}.log"))
+    }
+
+    /// Starts process `i` (incarnation `restarts`) with extra environment variables.
+    fn spawn(&mut self, i: usize, env: &[(String, String)]) -> Result<u32> {
+        let name = self.procs[i].entry.name.clone();
+        let restarts = self.procs[i].restarts;
+        let log_path = self.log_path(&name);
         let log = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
-            .open(self.log_dir.join(format!("{name}.log")))
-            .with_context(|| format!("opening the log of {name} in {}", self.log_dir.display()))?;
+            .open(&log_path)
+            .with_context(|| format!("opening the log of {name} in {}", self.run_dir.display()))?;
+        let log_offset = log.metadata().map_or(0, |m| m.len());
+        let beat_file = self.run_dir.join(format!("{name}.{restarts}.beat"));
+        let heartbeat = Heartbeat::create(&beat_file)
+            .with_context(|| format!("creating {}", beat_file.display()))?;
         let parent = std::process::id();
         let mut cmd = Command::new(&self.exe);
         cmd.arg("run")
-            .arg(name)
+            .arg(&name)
             .arg("--launch")
             .arg(&self.launch_file)
             .env("ROVER_RESTARTS", restarts.to_string())
             .env("ROVER_PARENT_PID", parent.to_string())
+            .env(HEARTBEAT_ENV, &beat_file)
+            .envs(env.iter().map(|(k, v)| (k, v)))
             .stdin(Stdio::null())
             .stdout(log.try_clone()?)
             .stderr(log);
@@ -122,17 +205,33 @@ impl Supervisor {
                 Ok(())
             });
         }
-        cmd.spawn()
-            .with_context(|| format!("starting `rover run {name}`"))
+        let child = cmd
+            .spawn()
+            .with_context(|| format!("starting `rover run {name}`"))?;
+        let pid = child.id();
+        let now = Instant::now();
+        let p = &mut self.procs[i];
+        if let Some(old) = p.beat.take() {
+            let _ = std::fs::remove_file(&old.file);
+        }
+        p.child = Some(child);
+        p.started = now;
+        p.log_offset = log_offset;
+        p.hung = None;
+        p.beat = Some(Watch {
+            file: beat_file,
+            heartbeat,
+            count: 0,
+            since: now,
+        });
+        tracing::debug!(process = %name, pid, "started");
+        Ok(pid)
     }
 
     /// Starts every process.
     pub fn start_all(&mut self) -> Result<()> {
         for i in 0..self.procs.len() {
-            let name = self.procs[i].entry.name.clone();
-            let child = self.spawn(&name, 0)?;
-            tracing::debug!(process = %name, pid = child.id(), "started");
-            self.procs[i].child = Some(child);
+            self.spawn(i, &[])?;
         }
         Ok(())
     }
@@ -145,31 +244,84 @@ impl Supervisor {
             .collect()
     }
 
-    /// Reaps exited children, schedules and performs restarts. `before_restart` runs before a
-    /// process is started again (the launcher cleans the dead node's resources there).
-    pub fn poll(&mut self, mut before_restart: impl FnMut(&str)) -> Result<Vec<Event>> {
+    /// Kills children that made no progress for longer than their `hang_timeout_ms` (or, before
+    /// their first sign of it, than the start-up timeout), reaps exited children, and schedules
+    /// and performs restarts. `before_restart` runs before a process is started again (the
+    /// launcher cleans the dead node's resources there) and gives extra environment variables
+    /// for the new incarnation.
+    pub fn poll(
+        &mut self,
+        mut before_restart: impl FnMut(&str) -> Vec<(String, String)>,
+    ) -> Result<Vec<Event>> {
         let mut events = Vec::new();
         for i in 0..self.procs.len() {
+            let startup = self.startup_timeout;
+            let log = self.log_path(&self.procs[i].entry.name);
             let p = &mut self.procs[i];
+            if let (Some(child), Some(w)) = (p.child.as_ref(), p.beat.as_mut())
+                && p.hung.is_none()
+            {
+                let count = w.heartbeat.count();
+                if count != w.count {
+                    w.count = count;
+                    w.since = Instant::now();
+                }
+                let limit = if count == 0 {
+                    startup
+                } else {
+                    Duration::from_secs_f64(p.entry.hang_timeout_ms / 1000.0)
+                };
+                let silent = w.since.elapsed();
+                if silent > limit {
+                    // SAFETY: signalling a process group this launcher created.
+                    unsafe { libc::kill(-(child.id() as i32), libc::SIGKILL) };
+                    p.hung = Some(silent);
+                    events.push(Event::Hung {
+                        name: p.entry.name.clone(),
+                        pid: child.id(),
+                        silent,
+                    });
+                }
+            }
             if let Some(child) = p.child.as_mut()
                 && let Some(status) = child.try_wait()?
             {
                 p.child = None;
                 let wanted = match p.entry.restart {
                     RestartPolicy::Never => false,
-                    RestartPolicy::OnFailure => failed(status),
+                    RestartPolicy::OnFailure => !status.success() || p.hung.is_some(),
                     RestartPolicy::Always => true,
                 };
                 let will_restart = wanted && p.restarts < p.entry.max_restarts;
+                let mut how = match p.hung {
+                    Some(d) => format!(
+                        "no progress for {} ms (hang_timeout_ms {}): killed",
+                        d.as_millis(),
+                        p.entry.hang_timeout_ms
+                    ),
+                    None => describe(status),
+                };
+                if let Some(e) = last_error(&log, p.log_offset) {
+                    how = format!("{how}: {e}");
+                }
                 if will_restart {
-                    let backoff = Duration::from_millis(100 * (1u64 << p.restarts.min(4)));
-                    p.restart_at = Some(Instant::now() + backoff);
+                    p.backoff = if p.started.elapsed() < QUICK_DEATH && p.restarts > 0 {
+                        (p.backoff * 2).min(MAX_BACKOFF)
+                    } else {
+                        FIRST_BACKOFF
+                    };
+                    p.restart_at = Some(Instant::now() + p.backoff);
                 } else {
-                    p.gave_up = Some(describe(status));
+                    let why = match p.entry.restart {
+                        RestartPolicy::Never => "restart = \"never\"".to_string(),
+                        _ if wanted => format!("out of restarts ({})", p.entry.max_restarts),
+                        _ => "it exited cleanly and restart = \"on-failure\"".to_string(),
+                    };
+                    p.gave_up = Some(format!("{how}; {why}"));
                 }
                 events.push(Event::Exited {
                     name: p.entry.name.clone(),
-                    status: describe(status),
+                    status: how,
                     will_restart,
                 });
             }
@@ -178,15 +330,15 @@ impl Supervisor {
                 .is_some_and(|t| Instant::now() >= t);
             if due {
                 let name = self.procs[i].entry.name.clone();
-                before_restart(&name);
-                let count = self.procs[i].restarts + 1;
-                let child = self.spawn(&name, count)?;
-                let pid = child.id();
-                let p = &mut self.procs[i];
-                p.child = Some(child);
-                p.restarts = count;
-                p.restart_at = None;
-                events.push(Event::Restarted { name, pid, count });
+                let env = before_restart(&name);
+                self.procs[i].restarts += 1;
+                self.procs[i].restart_at = None;
+                let pid = self.spawn(i, &env)?;
+                events.push(Event::Restarted {
+                    name,
+                    pid,
+                    count: self.procs[i].restarts,
+                });
             }
         }
         Ok(events)
@@ -204,17 +356,41 @@ impl Supervisor {
         self.procs.iter().map(|p| p.restarts).sum()
     }
 
-    /// Stops the named processes: SIGTERM to each process group, SIGKILL after `grace`.
-    pub fn stop(&mut self, names: &[&str], grace: Duration) {
-        for p in self.procs.iter_mut() {
-            p.restart_at = None;
+    /// The first required process that is gone for good, with why.
+    pub fn required_gone(&self) -> Option<(&str, &str)> {
+        self.procs
+            .iter()
+            .filter(|p| p.entry.required)
+            .find_map(|p| Some((p.entry.name.as_str(), p.gave_up.as_deref()?)))
+    }
+
+    fn signal(&self, names: &[&str], sig: libc::c_int) {
+        for p in &self.procs {
             if let Some(c) = p.child.as_ref()
                 && names.contains(&p.entry.name.as_str())
             {
-                // SAFETY: signalling a process group we created.
-                unsafe { libc::kill(-(c.id() as i32), libc::SIGTERM) };
+                // SAFETY: signalling a process group this launcher created.
+                unsafe { libc::kill(-(c.id() as i32), sig) };
             }
         }
+    }
+
+    /// Pauses the named processes (SIGSTOP) without ending them: their published samples stay
+    /// readable, which they would not once the process exits.
+    pub fn pause(&self, names: &[&str]) {
+        self.signal(names, libc::SIGSTOP);
+    }
+
+    /// Stops the named processes: SIGTERM (and SIGCONT, for a paused one) to each process group,
+    /// SIGKILL after `grace`.
+    pub fn stop(&mut self, names: &[&str], grace: Duration) {
+        for p in self.procs.iter_mut() {
+            if names.contains(&p.entry.name.as_str()) {
+                p.restart_at = None;
+            }
+        }
+        self.signal(names, libc::SIGTERM);
+        self.signal(names, libc::SIGCONT);
         let deadline = Instant::now() + grace;
         loop {
             let mut alive = false;
@@ -250,9 +426,16 @@ impl Supervisor {
         }
     }
 
-    /// Stops every process: the recorder first, while the publishers are alive (a publisher that
-    /// exits takes its unread samples with it); it drains its buffers before it exits.
-    pub fn stop_all(&mut self, grace: Duration) {
+    /// Stops every process without losing what the recorder has not read yet: the clock
+    /// (simulator and sensor) is paused first, so nothing new is published, then the chain is
+    /// given `drain` to answer the last tick, then the recorder is stopped (it drains its
+    /// buffers while every publisher is still alive: a publisher that exits takes its unread
+    /// samples with it), then everything else.
+    pub fn stop_all(&mut self, drain: Duration, grace: Duration) {
+        let clock = ["simulator", "sensor"];
+        self.pause(&clock);
+        std::thread::sleep(drain);
+        self.stop(&["recorder"], grace);
         let others: Vec<String> = self
             .procs
             .iter()
@@ -260,13 +443,40 @@ impl Supervisor {
             .filter(|n| n != "recorder")
             .collect();
         let others: Vec<&str> = others.iter().map(String::as_str).collect();
-        self.stop(&["recorder"], grace);
         self.stop(&others, grace);
+        for p in &mut self.procs {
+            if let Some(w) = p.beat.take() {
+                let _ = std::fs::remove_file(&w.file);
+            }
+        }
     }
 }
 
 impl Drop for Supervisor {
     fn drop(&mut self) {
-        self.stop_all(Duration::from_secs(2));
+        self.stop_all(Duration::ZERO, Duration::from_secs(2));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_childs_own_error_line_is_found_after_its_incarnations_offset() {
+        let dir = std::env::temp_dir().join(format!("rover-sup-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let log = dir.join("x.log");
+        std::fs::write(&log, "error: old incarnation\n").unwrap();
+        let offset = std::fs::metadata(&log).unwrap().len();
+        assert_eq!(last_error(&log, offset), None);
+        let mut text = std::fs::read_to_string(&log).unwrap();
+        text.push_str("WARN something\nerror: process simulator: terrain.file `t.csv`: bad\n");
+        std::fs::write(&log, text).unwrap();
+        assert_eq!(
+            last_error(&log, offset).as_deref(),
+            Some("error: process simulator: terrain.file `t.csv`: bad")
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
