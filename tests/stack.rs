@@ -3,21 +3,9 @@
 
 mod common;
 
-use common::{Run, f64s};
+use common::{LIMIT, Run, assert_clean, f64s, pid_of, wait_for_tick};
 use shm_types::ALL_TOPICS;
 use std::time::{Duration, Instant};
-
-const LIMIT: Duration = Duration::from_secs(240);
-
-fn assert_clean(run: &Run) {
-    assert!(
-        run.leftover_processes().is_empty(),
-        "processes left: {:?}",
-        run.leftover_processes()
-    );
-    let files = rover_runtime::run_files(&run.prefix);
-    assert!(files.is_empty(), "shared-memory resources left: {files:?}");
-}
 
 #[test]
 fn flat_run_drives_one_metre_and_records_every_tick() {
@@ -143,8 +131,9 @@ fn lockstep_runs_are_deterministic() {
 }
 
 /// Per tick, the torques the simulator reports it applied over the period before (truth of tick
-/// k + 1) and the motor commands of each tick.
-fn applied_and_commanded(run: &Run) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+/// k + 1), the motor commands of each tick, and whether the driver was armed (its torques
+/// drive the wheels; in its safe state the amplifiers brake).
+fn applied_and_commanded(run: &Run) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<bool>) {
     let trace = recorder::read_trace(&run.mcap()).unwrap();
     let of = |topic: &str, field: &str| -> Vec<Vec<f64>> {
         trace
@@ -153,9 +142,15 @@ fn applied_and_commanded(run: &Run) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
             .map(|m| f64s(&m.value[field]))
             .collect()
     };
+    let armed = trace
+        .messages("rover/hw/motors")
+        .iter()
+        .map(|m| m.value["state"] == "Armed")
+        .collect();
     (
         of("sim/truth", "applied_torque_nm"),
         of("rover/hw/motors", "torque_nm"),
+        armed,
     )
 }
 
@@ -183,15 +178,16 @@ fn delayed_commands_act_one_period_late_and_stay_deterministic() {
     assert!(a.run(&delayed, LIMIT).0);
     assert!(b.run(&delayed, LIMIT).0);
 
-    let (applied, cmd) = applied_and_commanded(&now);
+    let (applied, cmd, armed) = applied_and_commanded(&now);
     assert!(applied.len() > 100 && cmd.len() >= applied.len() - 1);
-    for k in 0..applied.len() - 1 {
+    for k in (0..applied.len() - 1).filter(|&k| armed[k]) {
         assert!(
             same(&applied[k + 1], &cmd[k]),
             "period {k}: its own tick's command"
         );
     }
-    let (applied, cmd) = applied_and_commanded(&a);
+    assert!(armed.iter().filter(|a| **a).count() > 100);
+    let (applied, cmd, armed) = applied_and_commanded(&a);
     assert!(applied.len() > 100);
     // Period 0 stays braked as the settling was: the brakes hold what they held at tick 0.
     assert!(
@@ -203,7 +199,7 @@ fn delayed_commands_act_one_period_late_and_stay_deterministic() {
         applied[1],
         applied[0]
     );
-    for k in 1..applied.len() - 1 {
+    for k in (1..applied.len() - 1).filter(|&k| armed[k - 1]) {
         assert!(
             same(&applied[k + 1], &cmd[k - 1]),
             "period {k}: the previous tick's command"
@@ -298,37 +294,6 @@ fn rover_holds_still_on_a_ten_degree_slope() {
     assert_clean(&run);
 }
 
-/// Waits until the run's simulator has published tick `tick` (read from the run's own ground
-/// truth).
-fn wait_for_tick(run: &Run, tick: u64, start: Instant) {
-    let rt = rover_runtime::Runtime::new(&run.prefix, "tick-watch").expect("watch node");
-    let mut truth = rt
-        .reader::<shm_types::SimTruth>(&shm_types::SIM_TRUTH, 2)
-        .expect("watch sim/truth");
-    loop {
-        assert!(start.elapsed() < LIMIT, "the run never reached tick {tick}");
-        if truth
-            .latest()
-            .expect("read sim/truth")
-            .is_some_and(|t| t.header.tick >= tick)
-        {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
-/// The pid of a process of the run, once the launcher has written it.
-fn pid_of(run: &Run, name: &str, start: Instant) -> u64 {
-    loop {
-        if let Some(p) = run.pids().and_then(|p| p[name].as_u64()) {
-            return p;
-        }
-        assert!(start.elapsed() < Duration::from_secs(60), "no pids.json");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
 /// The lockstep run of the kill tests: 2 m, a 20 ms lockstep timeout.
 const KILL_RUN: [&str; 2] = ["stack.distance_m=2.0", "stack.lockstep_timeout_ms=20"];
 
@@ -381,12 +346,17 @@ fn killed_optimiser_leaves_the_controller_commanding_degraded_until_it_is_back()
         cmds.last().is_some_and(|m| m.value["status"] == "Normal"),
         "back to optimal torques once the optimiser was"
     );
-    let safe = trace
+    // It starts braked, arms once the estimate is valid, and never leaves that until the end.
+    let states: Vec<_> = trace
         .messages("rover/hw/motors")
         .iter()
-        .filter(|m| m.value["state"].as_str().unwrap_or("").starts_with("Safe"))
-        .count();
-    assert_eq!(safe, 0, "the driver went to its safe state");
+        .map(|m| m.value["state"].as_str().unwrap_or("").to_string())
+        .collect();
+    let armed = states.iter().position(|s| s == "Armed").expect("armed");
+    assert!(
+        states[armed..].iter().all(|s| s == "Armed"),
+        "the driver went to its safe state during the optimiser's outage"
+    );
     assert_clean(&run);
 }
 

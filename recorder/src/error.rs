@@ -22,6 +22,15 @@ pub enum RecorderError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// The recording file exists already: a recorder never truncates or overwrites a file.
+    #[error(
+        "the MCAP file {path} exists already; a recording is never overwritten \
+         (recorder::clear removes a previous run's segments)"
+    )]
+    Exists {
+        /// The file.
+        path: PathBuf,
+    },
     /// `chunk_kib` was zero.
     #[error("{path}: the MCAP chunk size must be at least 1 KiB (recorder.chunk_kib = 0)")]
     ChunkSize {
@@ -61,6 +70,51 @@ pub enum RecorderError {
     Sync {
         /// The file.
         path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// No segment of a recording exists (see [`crate::finalize`]).
+    #[error("no recording at {path} (neither the file nor any {path}.part<k> segment exists)")]
+    NoRecording {
+        /// The recording's path.
+        path: PathBuf,
+    },
+    /// Two segments of a recording record one topic with different schemas.
+    #[error("{path}: topic `{topic}` does not match its channel in an earlier segment: {detail}")]
+    TopicMismatch {
+        /// The later segment.
+        path: PathBuf,
+        /// The topic.
+        topic: String,
+        /// What differs (schema name, schema text or encoding).
+        detail: String,
+    },
+    /// A segment could not be read (damage after its start is not an error; see [`ReadError`]).
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    /// Listing the directory that holds a recording's segments failed.
+    #[error("cannot list the directory {path} for the recording's segments: {source}")]
+    ListDir {
+        /// The directory.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A file could not be removed.
+    #[error("cannot remove {path}: {source}")]
+    Remove {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The finalized recording could not be moved into place.
+    #[error("cannot rename {from} to {to}: {source}")]
+    Rename {
+        /// The temporary file.
+        from: PathBuf,
+        /// The recording's path.
+        to: PathBuf,
         /// The I/O error.
         source: std::io::Error,
     },

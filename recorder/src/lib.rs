@@ -29,19 +29,30 @@
 //! [`McapRecorder::flush`] when its inputs fall quiet (an open chunk is only closed by the next
 //! write, by size or by log time).
 //!
+//! A recording is never overwritten: [`McapRecorder::create`] refuses an existing file. Each
+//! recorder incarnation of a run takes its own segment with [`McapRecorder::create_segment`]
+//! (`runs/latest.mcap`, then `runs/latest.mcap.part1`, ...: [`segment_path`], [`segments`]).
+//! Once the run is over, [`finalize`] leaves a lone complete file as it is and otherwise writes
+//! one complete file of every segment's completed chunks in place of the path, removing the
+//! parts; before a run, [`clear`] removes the previous run's segments.
+//!
 //! - [`writer`] — [`McapRecorder`];
 //! - [`reader`] — [`read_trace`], [`Trace`], [`scan_trace`] for large files;
+//! - [`segment`] — [`segment_path`], [`segments`], [`finalize`], [`clear`];
 //! - [`ticks`] — [`TickReport`], one message per tick and none missing;
 //! - [`compare`] — [`payloads_without_stamps`] for determinism checks;
+//! - [`invariants`] — safety invariants of a recorded run (roll-back, deadline, restarts);
 //! - [`schema`] — [`json_schema_for`];
 //! - [`samples`] and [`throughput`] — synthetic samples and write measurements.
 
 pub mod compare;
 mod error;
+pub mod invariants;
 pub mod latency;
 pub mod reader;
 pub mod samples;
 pub mod schema;
+pub mod segment;
 pub mod throughput;
 pub mod ticks;
 pub mod writer;
@@ -54,5 +65,9 @@ pub use reader::{
     read_trace, read_trace_bytes, scan_trace,
 };
 pub use schema::{MESSAGE_ENCODING, SCHEMA_ENCODING, json_schema_for};
+pub use segment::{
+    FinalizeAction, Finalized, RECORDING_METADATA, SegmentReport, SegmentState, clear, finalize,
+    segment_path, segments,
+};
 pub use ticks::TickReport;
 pub use writer::{ChannelId, DEFAULT_FLUSH_INTERVAL, McapRecorder, RUN_METADATA, Recorded};

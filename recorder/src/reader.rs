@@ -17,6 +17,10 @@
 //! open, or the end of a truncated copy) contributes nothing, and every chunk before it
 //! contributes everything. Whatever stopped the reading is reported in [`Trace::damage`], not as
 //! an error: only a file that is not MCAP at all, or whose intact records make no sense, fails.
+//!
+//! These functions read one file. A recording in several segments (see [`crate::segment`]) reads
+//! whole once [`crate::finalize`] has joined them: it streams each segment through
+//! [`scan_trace`] and keeps exactly what this reader returns.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -48,6 +52,10 @@ pub struct ChannelInfo {
     pub schema: Option<Value>,
     /// Where the recorded JSON has rows, from the schema.
     rows: Rows,
+    /// The schema as recorded (empty without a schema).
+    schema_data: Vec<u8>,
+    /// The channel's metadata as recorded.
+    metadata: BTreeMap<String, String>,
 }
 
 impl ChannelInfo {
@@ -56,6 +64,16 @@ impl ChannelInfo {
     /// [`read_trace`] does this already; [`scan_trace`] hands over the recorded bytes.
     pub fn unwrap_rows(&self, value: &mut Value) {
         self.rows.unwrap(value);
+    }
+
+    /// The schema's bytes as recorded (empty without a schema).
+    pub fn schema_data(&self) -> &[u8] {
+        &self.schema_data
+    }
+
+    /// The channel's metadata as recorded (the recorder writes none).
+    pub fn metadata(&self) -> &BTreeMap<String, String> {
+        &self.metadata
     }
 }
 
@@ -274,7 +292,7 @@ fn scan<E: From<ReadError>>(
                     .max(RECORD_LENGTH_LIMIT),
             ),
     );
-    let mut schemas: BTreeMap<u16, (String, String, Option<Value>)> = BTreeMap::new();
+    let mut schemas: BTreeMap<u16, (String, String, Option<Value>, Vec<u8>)> = BTreeMap::new();
     let mut outcome = ScanOutcome {
         complete: false,
         damage: None,
@@ -316,7 +334,10 @@ fn scan<E: From<ReadError>>(
                 let schema = (header.encoding == SCHEMA_ENCODING)
                     .then(|| serde_json::from_slice(&data).ok())
                     .flatten();
-                schemas.insert(header.id, (header.name, header.encoding, schema));
+                schemas.insert(
+                    header.id,
+                    (header.name, header.encoding, schema, data.into_owned()),
+                );
             }
             Record::Channel(channel) if !in_summary => {
                 if channel.message_encoding != MESSAGE_ENCODING {
@@ -327,7 +348,7 @@ fn scan<E: From<ReadError>>(
                     }
                     .into());
                 }
-                let (schema_name, schema_encoding, schema) =
+                let (schema_name, schema_encoding, schema, schema_data) =
                     schemas.get(&channel.schema_id).cloned().unwrap_or_default();
                 let rows = schema.as_ref().map(Rows::of_schema).unwrap_or_default();
                 outcome.channels.insert(
@@ -340,6 +361,8 @@ fn scan<E: From<ReadError>>(
                         schema_encoding,
                         schema,
                         rows,
+                        schema_data,
+                        metadata: channel.metadata,
                     },
                 );
             }

@@ -21,6 +21,12 @@
 //! [`crate::read_trace`] returns every closed one. [`McapRecorder::finish`] writes the summary
 //! (indexes, statistics) and fsyncs. Dropping a recorder without `finish` also writes the summary,
 //! ignoring errors.
+//!
+//! # Segments
+//! A file is created exclusively: [`McapRecorder::create`] refuses a path that exists, leaving
+//! it untouched. [`McapRecorder::create_segment`] takes the first free segment of a recording
+//! (`runs/latest.mcap`, `runs/latest.mcap.part1`, ...; see [`crate::segment`]), so a restarted
+//! recorder writes beside what its predecessor wrote, and [`crate::finalize`] joins them.
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -127,8 +133,9 @@ impl fmt::Debug for McapRecorder {
 }
 
 impl McapRecorder {
-    /// Creates (or truncates) the file at `path`, creating its directory, with chunks of
-    /// `chunk_kib` KiB of uncompressed records compressed by `compression`.
+    /// Creates the file at `path`, creating its directory, with chunks of `chunk_kib` KiB of
+    /// uncompressed records compressed by `compression`. A file that exists already is left
+    /// untouched and refused ([`RecorderError::Exists`]).
     pub fn create(
         path: &Path,
         compression: rover_config::Compression,
@@ -137,31 +144,8 @@ impl McapRecorder {
         if chunk_kib == 0 {
             return Err(RecorderError::ChunkSize { path: path.into() });
         }
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|source| RecorderError::CreateDir {
-                path: dir.into(),
-                source,
-            })?;
-        }
-        let file = File::create(path).map_err(|source| RecorderError::CreateFile {
-            path: path.into(),
-            source,
-        })?;
-        let compression = match compression {
-            rover_config::Compression::Zstd => Some(mcap::Compression::Zstd),
-            rover_config::Compression::Lz4 => Some(mcap::Compression::Lz4),
-            rover_config::Compression::None => None,
-        };
-        let writer = mcap::WriteOptions::new()
-            .compression(compression)
-            // zstd level 1: a third less CPU than the default level 3 on our JSON, and no
-            // larger (measured on synthetic ground truth). For lz4, levels below 3 are all its
-            // default fast mode.
-            .compression_level(1)
-            .chunk_size(Some(chunk_kib.saturating_mul(1024)))
-            // zstd would otherwise start one compression thread per CPU, competing with the
-            // control processes; a chunk of a few hundred KiB compresses in well under 1 ms.
-            .compression_threads(0)
+        let file = create_new(path)?;
+        let writer = write_options(compression, chunk_kib)
             .create(BufWriter::new(file))
             .map_err(|source| RecorderError::Mcap {
                 path: path.into(),
@@ -178,6 +162,24 @@ impl McapRecorder {
             flush_interval_ns: Some(DEFAULT_FLUSH_INTERVAL.as_nanos() as u64),
             last_flush_ns: None,
         })
+    }
+
+    /// Creates the first segment of the recording at `path` that does not exist yet
+    /// ([`crate::segment_path`] `k` = 0, 1, ...), so that a restarted recorder never touches
+    /// what an earlier one wrote. Creation is exclusive: a segment taken by a concurrent
+    /// recorder is skipped. [`path`](Self::path) tells which segment it is.
+    pub fn create_segment(
+        path: &Path,
+        compression: rover_config::Compression,
+        chunk_kib: u64,
+    ) -> Result<Self, RecorderError> {
+        let mut k = 0;
+        loop {
+            match Self::create(&crate::segment_path(path, k), compression, chunk_kib) {
+                Err(RecorderError::Exists { .. }) if k < MAX_SEGMENTS => k += 1,
+                other => return other,
+            }
+        }
     }
 
     /// The file being written.
@@ -383,6 +385,52 @@ impl McapRecorder {
             source,
         }
     }
+}
+
+/// Segments probed by [`McapRecorder::create_segment`] before it gives up.
+const MAX_SEGMENTS: u64 = 100_000;
+
+/// Creates `path` exclusively (never an existing file), creating its directory.
+pub(crate) fn create_new(path: &Path) -> Result<File, RecorderError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|source| RecorderError::CreateDir {
+            path: dir.into(),
+            source,
+        })?;
+    }
+    File::create_new(path).map_err(|source| {
+        // A directory in the way is a bad path, not a recording to protect.
+        if source.kind() == std::io::ErrorKind::AlreadyExists && !path.is_dir() {
+            RecorderError::Exists { path: path.into() }
+        } else {
+            RecorderError::CreateFile {
+                path: path.into(),
+                source,
+            }
+        }
+    })
+}
+
+/// The writer options of every file this crate writes.
+pub(crate) fn write_options(
+    compression: rover_config::Compression,
+    chunk_kib: u64,
+) -> mcap::WriteOptions {
+    let compression = match compression {
+        rover_config::Compression::Zstd => Some(mcap::Compression::Zstd),
+        rover_config::Compression::Lz4 => Some(mcap::Compression::Lz4),
+        rover_config::Compression::None => None,
+    };
+    mcap::WriteOptions::new()
+        .compression(compression)
+        // zstd level 1: a third less CPU than the default level 3 on our JSON, and no
+        // larger (measured on synthetic ground truth). For lz4, levels below 3 are all its
+        // default fast mode.
+        .compression_level(1)
+        .chunk_size(Some(chunk_kib.saturating_mul(1024)))
+        // zstd would otherwise start one compression thread per CPU, competing with the
+        // control processes; a chunk of a few hundred KiB compresses in well under 1 ms.
+        .compression_threads(0)
 }
 
 /// Whether serde_json's output holds a `null` value. The payloads have no optional fields, so a

@@ -55,3 +55,44 @@ fn recorder_keeps_up_with_a_1_khz_stack() {
         "{truth:?}"
     );
 }
+
+/// Time of `finalize` on a large recording: an uncompressed segment of about 42 MB cut inside a
+/// chunk, then a finished one of about 8 MB, merged into one zstd file; then the same call on
+/// the complete result. Run with `--ignored --nocapture` to see the numbers.
+#[test]
+#[ignore = "a measurement"]
+fn finalize_of_a_large_recording() {
+    use std::time::Instant;
+    let path = temp_path("finalize", "run.mcap");
+    let part = recorder::segment_path(&path, 1);
+    recorder::clear(&path).unwrap();
+    let first = all_topics(&path, Compression::None, 256, 6_000).unwrap();
+    let second = all_topics(&part, Compression::None, 256, 1_200).unwrap();
+    // Cut the first inside its last chunks, as a killed recorder leaves it.
+    let file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
+    file.set_len(first.bytes - first.bytes / 50).unwrap();
+    drop(file);
+
+    let start = Instant::now();
+    let done = recorder::finalize(&path, Compression::Zstd, 256).unwrap();
+    let merge_s = start.elapsed().as_secs_f64();
+    let n: u64 = done.messages.values().sum();
+    println!(
+        "finalize: {:.1} + {:.1} MB in, {n} messages, {:.1} MB out (zstd), {merge_s:.2} s",
+        first.bytes as f64 / 1e6,
+        second.bytes as f64 / 1e6,
+        done.bytes as f64 / 1e6
+    );
+    assert_eq!(done.action, recorder::FinalizeAction::Merged);
+    assert!(n > first.messages * 9 / 10 + second.messages, "{done}");
+
+    let start = Instant::now();
+    let again = recorder::finalize(&path, Compression::Zstd, 256).unwrap();
+    println!(
+        "finalize of the complete result: {:?}, {:.4} s",
+        again.action,
+        start.elapsed().as_secs_f64()
+    );
+    assert_eq!(again.action, recorder::FinalizeAction::Untouched);
+    recorder::clear(&path).unwrap();
+}

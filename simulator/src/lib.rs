@@ -49,12 +49,15 @@
 //!   the wheel, −M_i on its carrier; saturated at `rover.torque_max_nm`. The amplifiers execute
 //!   the safe state: a command from a driver in a safe state applies that state, and no command
 //!   in a period (`step(None)`) makes their watchdog apply `motor_driver.safe_state` — zero
-//!   torque, or a brake
-//!   −`brake_gain`·ω that, once the wheel turns slower than [`BRAKE_HOLD_BELOW_RAD_S`], holds it
-//!   where it stopped with a spring critically damped by that gain (as a parked wheel's brake
-//!   holds); saturated at the motor limit (a hold pushed past it slips), solved implicitly as
-//!   the joint's motor so it is stable at any gain. A viscous brake alone let solver residuals
-//!   creep a braked rover at 0.17 mm/s on flat ground; the hold leaves none.
+//!   torque, or a brake −`brake_gain`·ω that, once the wheel turns slower than
+//!   [`BRAKE_HOLD_BELOW_RAD_S`] at the start of a period, holds it where it stopped with a
+//!   spring critically damped at [`BRAKE_HOLD_HZ`] (as a parked wheel's brake holds); saturated
+//!   at the motor limit (a hold pushed past it slips), solved implicitly as the joint's motor so
+//!   it is stable at any gain. The viscous part must stop a wheel the slope pulls on: at a
+//!   gain of 1 N·m·s/rad a rover braked while climbing 10° rolled back at 2 cm/s, the
+//!   downhill pull balanced by the brake above the hold's threshold; the default 50 stops it.
+//!   The hold's own damping is light: a heavily damped hold lets the solver's residuals creep
+//!   the rover.
 //! - **Rolling resistance**: −c·N·R·tanh(ω/ε) on each wheel (c = `terrain.rolling_resistance`,
 //!   N its current normal force, ω its spin about the axle, ε = [`ROLLING_EPS_RAD_S`]), reacted
 //!   by the ground. Coulomb friction `terrain.friction` on wheels and body; rectangles of
@@ -140,7 +143,7 @@ pub mod wheel_ground;
 pub use error::SimError;
 pub use preview::{PreviewInfo, preview};
 pub use sim::{
-    BRAKE_HOLD_BELOW_RAD_S, DROP_CLEARANCE_M, FORK_DAMPING, GRAVITY, PREDICTION_M,
+    BRAKE_HOLD_BELOW_RAD_S, BRAKE_HOLD_HZ, DROP_CLEARANCE_M, FORK_DAMPING, GRAVITY, PREDICTION_M,
     ROLLING_EPS_RAD_S, Simulator, check_start_on_terrain,
 };
 pub use terrain::{Ground, HeightGrid, Profile, Terrain};

@@ -34,6 +34,10 @@ pub const GRAVITY: f64 = 9.81;
 /// A braked wheel turning slower than this relative to its carrier (rad/s; 1.5 mm/s at the
 /// rim) has stopped, and the brake holds it where it is.
 pub const BRAKE_HOLD_BELOW_RAD_S: f64 = 0.02;
+/// Natural frequency of a held wheel's brake (Hz): a spring critically damped on the inertia one
+/// wheel sees ([`Rover::rolling_inertia_per_wheel`]). Stiff enough to hold a 15° slope within
+/// ~2 mm at the rim, soft enough that the solver's residuals do not creep it.
+pub const BRAKE_HOLD_HZ: f64 = 5.0;
 
 /// What drives the wheels during one control period.
 #[derive(Debug, Clone, Copy)]
@@ -105,8 +109,8 @@ struct Params {
     no_load_speed: f64,
     rolling: f64,
     brake_gain: f64,
-    /// Stiffness of a stopped braked wheel's hold (N·m/rad): critically damped by `brake_gain`.
-    brake_stiffness: f64,
+    /// Stiffness (N·m/rad) and damping (N·m·s/rad) of a stopped braked wheel's hold.
+    brake_hold: (f64, f64),
     safe_state: SafeState,
     distance_limit: f64,
     duration_limit: f64,
@@ -257,7 +261,7 @@ impl Simulator {
             no_load_speed: r.motor_no_load_speed_rad_s,
             rolling: cfg.terrain.rolling_resistance,
             brake_gain: cfg.motor_driver.brake_gain,
-            brake_stiffness: brake_hold_stiffness(cfg),
+            brake_hold: brake_hold(cfg),
             safe_state: cfg.motor_driver.safe_state,
             distance_limit: s.distance_m,
             duration_limit: s.duration_s,
@@ -554,7 +558,8 @@ impl Simulator {
             return;
         }
         self.braking = true;
-        let (gain, k, max) = (self.p.brake_gain, self.p.brake_stiffness, self.p.torque_max);
+        let (gain, (k, hold_damping), max) =
+            (self.p.brake_gain, self.p.brake_hold, self.p.torque_max);
         for i in 0..WHEELS {
             let theta = self.wheel_joint_angle(i);
             let hold = match self.brake_hold[i] {
@@ -585,7 +590,7 @@ impl Simulator {
                         hold.unwrap_or(0.0) as Real,
                         0.0,
                         if hold.is_some() { k as Real } else { 0.0 },
-                        gain as Real,
+                        if hold.is_some() { hold_damping } else { gain } as Real,
                     )
                     .set_motor_max_force(JointAxis::AngX, max as Real);
             }
@@ -594,11 +599,12 @@ impl Simulator {
 
     /// The torque the watchdog's brake puts on wheel `i` (N·m, about its axle).
     fn brake_torque(&self, i: usize, w_rel: f64) -> f64 {
-        let spring = match self.brake_hold[i] {
-            Some(a) => self.p.brake_stiffness * wrap_pi(a - self.wheel_joint_angle(i)),
-            None => 0.0,
+        let (k, c) = self.p.brake_hold;
+        let t = match self.brake_hold[i] {
+            Some(a) => k * wrap_pi(a - self.wheel_joint_angle(i)) - c * w_rel,
+            None => -self.p.brake_gain * w_rel,
         };
-        (spring - self.p.brake_gain * w_rel).clamp(-self.p.torque_max, self.p.torque_max)
+        t.clamp(-self.p.torque_max, self.p.torque_max)
     }
 
     fn run_period(&mut self, drive: Drive) {
@@ -854,12 +860,17 @@ impl Simulator {
     }
 }
 
-/// Stiffness of a stopped braked wheel's hold (N·m/rad), `brake_gain²/(4J)`: critically damped
-/// by the brake's own damping, J being [`Rover::rolling_inertia_per_wheel`].
-fn brake_hold_stiffness(cfg: &LaunchConfig) -> f64 {
-    let c = cfg.motor_driver.brake_gain;
-    let k = c * c / (4.0 * cfg.rover.rolling_inertia_per_wheel());
-    if k.is_finite() && k > 0.0 { k } else { 0.0 }
+/// Stiffness (N·m/rad) and damping (N·m·s/rad) of a stopped braked wheel's hold: critically
+/// damped at [`BRAKE_HOLD_HZ`] (none without a brake).
+fn brake_hold(cfg: &LaunchConfig) -> (f64, f64) {
+    let j = cfg.rover.rolling_inertia_per_wheel();
+    let w = std::f64::consts::TAU * BRAKE_HOLD_HZ;
+    let (k, c) = (j * w * w, 2.0 * j * w);
+    if k.is_finite() && c.is_finite() && k > 0.0 && cfg.motor_driver.brake_gain > 0.0 {
+        (k, c)
+    } else {
+        (0.0, 0.0)
+    }
 }
 
 fn brake_is_motor(d: Drive) -> bool {

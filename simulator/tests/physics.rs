@@ -116,6 +116,40 @@ fn the_watchdog_brake_holds_the_rover_parked_on_a_15_degree_slope() {
 }
 
 #[test]
+fn the_brake_stops_a_rover_driving_up_a_15_degree_slope_and_holds_it_there() {
+    // Braked while it climbs: it must stop and stay, not settle into rolling back at the speed
+    // where a viscous brake balances the downhill pull.
+    let cfg = slope_cfg(15.0);
+    let mut sim = Simulator::new(&cfg).unwrap();
+    let mut hold = SpeedHold::new(0.1, cfg.rover.torque_max_nm);
+    let (mut hw, mut t) = (blank_hw_sensors(), blank_truth());
+    for _ in 0..300 {
+        sim.sense(&mut hw, &mut t);
+        let m = hold.torques(&t, cfg.stack.control_dt());
+        sim.step_torques(&m);
+    }
+    let (_, moving) = sense(&mut sim);
+    assert!(
+        moving.speed_mps > 0.08,
+        "climbing at {} m/s",
+        moving.speed_mps
+    );
+    let mut furthest = moving.position_m[0];
+    let mut worst: f64 = 0.0;
+    for _ in 0..300 {
+        sim.step(None);
+        let (_, t) = sense(&mut sim);
+        furthest = furthest.max(t.position_m[0]);
+        worst = worst.max(furthest - t.position_m[0]);
+    }
+    let (_, t) = sense(&mut sim);
+    assert!(t.speed_mps.abs() < 1e-3, "still at {} m/s", t.speed_mps);
+    // The hold's spring gives ~2 mm at the rim under this slope's pull; the stack's fault
+    // invariant allows 5 mm.
+    assert!(worst < 0.005, "rolled back {worst} m");
+}
+
+#[test]
 fn constant_equal_torques_drive_forward_and_slip_is_reported_per_wheel() {
     let cfg = LaunchConfig::default();
     let mut sim = Simulator::new(&cfg).unwrap();

@@ -181,6 +181,11 @@ pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
     std::fs::write(&resolved, toml::to_string(cfg)?)
         .with_context(|| format!("writing {}", resolved.display()))?;
 
+    if cfg.enabled("recorder") {
+        // A new run replaces the previous one's trace at the same path, with all its segments.
+        recorder::clear(Path::new(&cfg.recorder.path))?;
+    }
+
     rover_runtime::install_termination_handler();
     let rt = Runtime::new(prefix, "launcher")?;
     let mut watch = Watch::new(&rt)?;
@@ -233,7 +238,22 @@ pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
     drop(rt);
     cleanup_run(prefix);
     if cfg.enabled("recorder") {
-        match recorder::read_trace(Path::new(&cfg.recorder.path)) {
+        // Every recorder incarnation wrote its own segment, the last may have been killed: one
+        // complete file of all of them, in place of the path.
+        let path = Path::new(&cfg.recorder.path);
+        match recorder::finalize(path, cfg.recorder.compression, cfg.recorder.chunk_kib) {
+            Ok(done) => {
+                if done.action != recorder::FinalizeAction::Untouched {
+                    tracing::warn!("trace {done}");
+                }
+                summary.trace = done.to_string();
+            }
+            Err(e) => {
+                tracing::warn!("cannot finalize the trace: {e}");
+                summary.trace = format!("not finalized: {e}");
+            }
+        }
+        match recorder::read_trace(path) {
             Ok(trace) => summary.add_trace_stats(&trace),
             Err(e) => tracing::warn!("cannot read the trace for its statistics: {e}"),
         }

@@ -100,6 +100,9 @@ pub struct Summary {
     pub trace_gaps: BTreeMap<String, u64>,
     /// The MCAP trace (empty when the recorder was disabled).
     pub mcap: String,
+    /// What the launcher found of the trace at the end: complete as recorded, repaired (its
+    /// recorder was killed), or merged from one segment per recorder incarnation.
+    pub trace: String,
     /// Wall-clock time of the run, start-up to stop (s).
     pub wall_time_s: f64,
     /// Simulated seconds per wall-clock second.
@@ -158,6 +161,7 @@ impl Summary {
             latency_us: None,
             ticking_wall_s: None,
             trace_gaps: BTreeMap::new(),
+            trace: String::new(),
             mcap: if cfg.enabled("recorder") {
                 cfg.recorder.path.clone()
             } else {

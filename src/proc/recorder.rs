@@ -1,6 +1,9 @@
 //! The recorder process: every topic into one MCAP file, never on the control path. Deep
 //! subscriber buffers absorb its lag; chunks are flushed often, so a killed recorder loses at most
-//! its last chunk; on SIGTERM it drains every buffer before it finishes the file.
+//! its last chunk; on SIGTERM it drains every buffer before it finishes the file. Each
+//! incarnation records into its own segment of `recorder.path` (the path itself, or
+//! `<path>.part<k>` when an earlier incarnation of the run left one), so a restart never touches
+//! what was recorded before; the launcher joins the segments with `recorder::finalize`.
 
 use super::Ctx;
 use anyhow::{Context, Result};
@@ -93,8 +96,17 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     }
     let cfg = &ctx.cfg;
     let path = std::path::Path::new(&cfg.recorder.path);
-    let mut rec = McapRecorder::create(path, cfg.recorder.compression, cfg.recorder.chunk_kib)
-        .with_context(|| format!("recorder.path = {}", path.display()))?;
+    // The first free segment, taken exclusively; earlier segments are not read.
+    let mut rec =
+        McapRecorder::create_segment(path, cfg.recorder.compression, cfg.recorder.chunk_kib)
+            .with_context(|| format!("recorder.path = {}", path.display()))?;
+    if rec.path() != path {
+        tracing::warn!(
+            "{} exists (left by an earlier recorder): recording into {}",
+            path.display(),
+            rec.path().display()
+        );
+    }
     let mut meta = BTreeMap::new();
     meta.insert(
         "controller_mode".into(),

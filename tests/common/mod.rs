@@ -97,6 +97,13 @@ impl Run {
         }
     }
 
+    /// Sends `signal` to the launcher (e.g. SIGINT, as Ctrl-C would).
+    pub fn signal_launcher(&self, signal: i32) {
+        let child = self.child.as_ref().expect("no run in progress");
+        // SAFETY: the launcher this test started.
+        unsafe { libc::kill(child.id() as i32, signal) };
+    }
+
     /// SIGKILLs the launcher (no chance to clean up: its children must die by themselves).
     pub fn kill_launcher(&mut self) {
         if let Some(mut c) = self.child.take() {
@@ -158,6 +165,57 @@ impl Drop for Run {
             let _ = std::fs::remove_dir_all(&self.dir);
         }
     }
+}
+
+/// Generous bound on any one whole-stack run in these tests (a loaded two-core machine).
+pub const LIMIT: Duration = Duration::from_secs(240);
+
+/// Asserts that a finished run left nothing behind: no process, no shared memory.
+pub fn assert_clean(run: &Run) {
+    assert!(
+        run.leftover_processes().is_empty(),
+        "processes left: {:?}",
+        run.leftover_processes()
+    );
+    let files = rover_runtime::run_files(&run.prefix);
+    assert!(files.is_empty(), "shared-memory resources left: {files:?}");
+}
+
+/// Waits until the run's simulator has published tick `tick` (read from the run's own ground
+/// truth, so a fault lands at the same point of the run however fast or loaded the machine is).
+pub fn wait_for_tick(run: &Run, tick: u64, start: Instant) {
+    let rt = rover_runtime::Runtime::new(&run.prefix, "tick-watch").expect("watch node");
+    let mut truth = rt
+        .reader::<shm_types::SimTruth>(&shm_types::SIM_TRUTH, 2)
+        .expect("watch sim/truth");
+    loop {
+        assert!(start.elapsed() < LIMIT, "the run never reached tick {tick}");
+        if truth
+            .latest()
+            .expect("read sim/truth")
+            .is_some_and(|t| t.header.tick >= tick)
+        {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// The pid of a process of the run, once the launcher has written it.
+pub fn pid_of(run: &Run, name: &str, start: Instant) -> u64 {
+    loop {
+        if let Some(p) = run.pids().and_then(|p| p[name].as_u64()) {
+            return p;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "no pids.json");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Sends `signal` to a process of this test's own run.
+pub fn signal(pid: u64, signal: i32) {
+    // SAFETY: a process of this test's own run (its pid from the run's pids.json).
+    unsafe { libc::kill(pid as i32, signal) };
 }
 
 /// Reads a JSON number array.

@@ -1,0 +1,347 @@
+//! Fault isolation of the whole stack: processes killed, stopped or gone for good at any moment,
+//! and what the rover, the trace and the run's outcome do about it. Each test has its own
+//! service prefix and directory, and fires its fault at a tick of the run (not a wall time), so
+//! it lands at the same point however loaded the machine is.
+
+mod common;
+
+use common::{LIMIT, Run, assert_clean, f64s, pid_of, signal, wait_for_tick};
+use recorder::invariants;
+use std::time::{Duration, Instant};
+
+/// The lockstep timeout of these runs: a tick without its command costs the simulator 4 × 20 ms.
+const FAST_TIMEOUT: &str = "stack.lockstep_timeout_ms=20";
+
+/// How far the rover may roll against the commanded direction under any fault (m).
+const MAX_BACKWARD_M: f64 = 0.005;
+
+fn trace(run: &Run) -> recorder::Trace {
+    let t = recorder::read_trace(&run.mcap()).expect("the trace is readable");
+    assert!(t.damage.is_none(), "damaged trace: {:?}", t.damage);
+    assert!(t.complete, "the trace has no footer");
+    t
+}
+
+/// SIGKILLs the named processes of `run` together once the simulator has reached `tick`.
+fn kill_at(run: &Run, names: &[&str], tick: u64, start: Instant) {
+    let pids: Vec<u64> = names.iter().map(|n| pid_of(run, n, start)).collect();
+    wait_for_tick(run, tick, start);
+    for pid in pids {
+        signal(pid, libc::SIGKILL);
+    }
+}
+
+#[test]
+fn restarted_estimator_and_driver_never_drive_the_rover_backwards() {
+    // Both die while the rover drives at 0.1 m/s: the simulator's watchdog brakes it, the new
+    // driver starts braked, the new estimator is not valid until the braked rover is steady,
+    // and only then does the rover drive on, to the end of the run.
+    let mut run = Run::new("est_drv");
+    run.spawn(&["stack.distance_m=2.0", FAST_TIMEOUT]);
+    let start = Instant::now();
+    kill_at(&run, &["estimator", "motor-driver"], 300, start);
+    let (ok, out, err) = run.wait(LIMIT);
+    assert!(ok, "{out}\n{err}");
+    let s = run.summary();
+    assert_eq!(s["outcome"], "finished", "{s}");
+    assert_eq!(s["restarts_by_process"]["estimator"], 1);
+    assert_eq!(s["restarts_by_process"]["motor-driver"], 1);
+    let end = f64s(&s["final_position_m"]);
+    assert!(end[0] > 1.99, "finished at x = {}", end[0]);
+
+    let t = trace(&run);
+    let back = invariants::backward_excursion_m(&t);
+    assert!(back < MAX_BACKWARD_M, "rolled back {back} m");
+    let top = invariants::max_speed_mps(&t);
+    assert!(top < 0.15, "reached {top} m/s");
+    assert!(invariants::armed_without_fresh_command(&t, 2).is_empty());
+    // The new estimator was not valid at once, and nothing drove on it meanwhile.
+    let states = t.messages("rover/state");
+    let restarted = states
+        .windows(2)
+        .position(|w| w[0].value["header"]["incarnation"] != w[1].value["header"]["incarnation"])
+        .expect("a second estimator incarnation")
+        + 1;
+    let settle = states[restarted..]
+        .iter()
+        .take_while(|m| m.value["status"] == "Initialising")
+        .count();
+    assert!(settle >= 10, "valid after {settle} samples");
+    let held: Vec<u64> = states[restarted..restarted + settle]
+        .iter()
+        .map(|m| m.value["header"]["tick"].as_u64().unwrap())
+        .collect();
+    for m in t.messages("rover/wheel_cmd") {
+        let tick = m.value["header"]["tick"].as_u64().unwrap();
+        if held.contains(&tick) {
+            assert_eq!(m.value["status"], "Hold", "tick {tick}: {}", m.value);
+        }
+    }
+    assert_clean(&run);
+}
+
+#[test]
+fn a_restarted_driver_holds_the_rover_on_a_slope_while_the_estimator_is_gone_for_good() {
+    // The estimator dies for good (not required, never restarted): the driver brakes. Then the
+    // driver dies and restarts: it starts in its safe state, so the amplifiers keep braking
+    // and the rover stays where it stopped, on a 10° slope, until the run's time is up.
+    let mut run = Run::new("slope_drv");
+    run.spawn(&[
+        "terrain.kind=slope",
+        "terrain.slope_deg=10",
+        "stack.distance_m=0",
+        "stack.duration_s=3",
+        FAST_TIMEOUT,
+        "process.estimator.restart=\"never\"",
+        "process.estimator.required=false",
+    ]);
+    let start = Instant::now();
+    kill_at(&run, &["estimator"], 100, start);
+    kill_at(&run, &["motor-driver"], 130, start);
+    let (ok, out, err) = run.wait(LIMIT);
+    assert!(ok, "{out}\n{err}");
+    let s = run.summary();
+    assert_eq!(s["outcome"], "finished", "{s}");
+    assert_eq!(s["restarts_by_process"]["motor-driver"], 1);
+    let t = trace(&run);
+    let motors = t.messages("rover/hw/motors");
+    let first_inc = &motors[0].value["header"]["incarnation"];
+    let new: Vec<_> = motors
+        .iter()
+        .filter(|m| &m.value["header"]["incarnation"] != first_inc)
+        .collect();
+    assert!(!new.is_empty(), "no output of the restarted driver");
+    assert!(
+        new.iter().all(|m| m.value["state"] == "SafeBrake"),
+        "the restarted driver left its safe state without a valid estimate"
+    );
+    // It never rolled back, and from the restarted driver's first output to the end it held
+    // where it had stopped.
+    let back = invariants::backward_excursion_m(&t);
+    assert!(back < MAX_BACKWARD_M, "rolled back {back} m on the slope");
+    let truth = t.messages("sim/truth");
+    let at = |m: &recorder::TraceMessage| f64s(&m.value["position_m"]);
+    let restart_tick = new[0].value["header"]["tick"].as_u64().unwrap();
+    let from = truth
+        .iter()
+        .find(|m| m.value["header"]["tick"].as_u64() == Some(restart_tick))
+        .expect("the restart's tick");
+    let (a, b) = (at(from), at(truth.last().unwrap()));
+    let moved = ((a[0] - b[0]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+    assert!(moved < MAX_BACKWARD_M, "rolled {moved} m on the slope");
+    assert_clean(&run);
+}
+
+#[test]
+fn a_restarted_real_time_sensor_continues_the_tick_count_and_the_driver_rearms() {
+    let mut run = Run::new("rt_sensor");
+    run.spawn(&["stack.mode=\"realtime\"", "stack.distance_m=0.6"]);
+    let start = Instant::now();
+    kill_at(&run, &["sensor"], 300, start);
+    let (ok, out, err) = run.wait(LIMIT);
+    assert!(ok, "{out}\n{err}");
+    let t = trace(&run);
+    let ticks = t.ticks("rover/sensors");
+    assert!(
+        ticks.windows(2).all(|w| w[1] > w[0]),
+        "the sensor's ticks went back or repeated"
+    );
+    let gap = ticks.windows(2).map(|w| w[1] - w[0]).max().expect("ticks");
+    assert!(gap > 1, "the kill left no gap");
+    // The driver is armed again within the restart (backoff 0.1 s, start-up), the estimator's
+    // settle samples and rearm_ticks: well under a second of ticks, where a restart of the
+    // count from 0 kept it braked for as long as the run had lasted.
+    let resumed = ticks.windows(2).find(|w| w[1] - w[0] == gap).unwrap()[1];
+    let rearmed = t
+        .messages("rover/hw/motors")
+        .iter()
+        .map(|m| {
+            (
+                m.value["header"]["tick"].as_u64().unwrap(),
+                &m.value["state"],
+            )
+        })
+        .find(|(k, st)| *k >= resumed && *st == "Armed")
+        .map(|(k, _)| k)
+        .expect("the driver re-armed");
+    assert!(
+        rearmed - resumed <= 10 + 3 + 5,
+        "re-armed {} ticks after the sensor's first new tick",
+        rearmed - resumed
+    );
+    assert_eq!(run.summary()["outcome"], "finished");
+    assert_clean(&run);
+}
+
+#[test]
+fn a_process_out_of_restarts_ends_the_run_aborted() {
+    let mut run = Run::new("no_restarts");
+    run.spawn(&[
+        "stack.distance_m=5.0",
+        FAST_TIMEOUT,
+        "process.controller.max_restarts=0",
+    ]);
+    let start = Instant::now();
+    kill_at(&run, &["controller"], 200, start);
+    let killed = Instant::now();
+    let (ok, out, err) = run.wait(LIMIT);
+    // Bounded generously for a loaded machine; without the rule the run went on for ever.
+    assert!(
+        killed.elapsed() < Duration::from_secs(10),
+        "the run went on {:?} after the kill",
+        killed.elapsed()
+    );
+    assert!(!ok, "a run without its controller exited 0\n{out}");
+    let s = run.summary();
+    assert_eq!(s["outcome"], "aborted", "{s}");
+    let why = s["outcome_reason"].as_str().unwrap();
+    assert!(
+        why.contains("controller") && why.contains("out of restarts"),
+        "{why}"
+    );
+    assert!(err.contains("controller"), "{err}");
+    assert_clean(&run);
+}
+
+#[test]
+fn a_hung_process_is_killed_and_restarted_and_a_brief_stop_is_waited_out() {
+    let mut run = Run::new("hang");
+    run.spawn(&[
+        "stack.distance_m=1.5",
+        FAST_TIMEOUT,
+        "process.optimiser.hang_timeout_ms=400",
+    ]);
+    let start = Instant::now();
+    // The controller stops for 150 ms, shorter than its hang timeout: it is waited out.
+    let ctl = pid_of(&run, "controller", start);
+    wait_for_tick(&run, 200, start);
+    signal(ctl, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(150));
+    signal(ctl, libc::SIGCONT);
+    // The optimiser stops for good: after 400 ms without progress it is killed and restarted.
+    let opt = pid_of(&run, "optimiser", start);
+    wait_for_tick(&run, 400, start);
+    signal(opt, libc::SIGSTOP);
+    let (ok, out, err) = run.wait(LIMIT);
+    assert!(ok, "{out}\n{err}");
+    let s = run.summary();
+    assert_eq!(s["outcome"], "finished", "{s}");
+    assert_eq!(s["restarts_by_process"]["optimiser"], 1, "{s}");
+    assert_eq!(s["restarts_by_process"]["controller"], 0, "{s}");
+    let events = s["events"].as_array().unwrap();
+    assert!(
+        events
+            .iter()
+            .any(|e| e["process"] == "optimiser" && e["event"] == "hung"),
+        "{events:?}"
+    );
+    let t = trace(&run);
+    assert!(invariants::armed_without_fresh_command(&t, 2).is_empty());
+    assert!(invariants::backward_excursion_m(&t) < MAX_BACKWARD_M);
+    assert_clean(&run);
+}
+
+#[test]
+fn interrupting_the_launcher_leaves_a_whole_trace_up_to_the_last_tick() {
+    let mut run = Run::new("sigint");
+    run.spawn(&["stack.distance_m=20.0"]);
+    let start = Instant::now();
+    wait_for_tick(&run, 3000, start);
+    run.signal_launcher(libc::SIGINT);
+    let (ok, _, err) = run.wait(LIMIT);
+    assert!(!ok, "an interrupted run exited 0");
+    assert!(err.contains("interrupted"), "{err}");
+    let s = run.summary();
+    assert_eq!(s["outcome"], "interrupted");
+    let t = trace(&run);
+    let last = t.ticks("sim/truth").last().copied().expect("ticks");
+    assert!(last >= 3000);
+    for topic in shm_types::ALL_TOPICS {
+        let r = t.check_ticks(topic.name);
+        assert_eq!(r.first, Some(0), "{}", topic.name);
+        assert!(
+            r.is_contiguous() && r.duplicates.is_empty(),
+            "{}: {r:?}",
+            topic.name
+        );
+        assert!(
+            r.last.is_some_and(|l| l + 1 >= last),
+            "{} ends at {:?}, the run at {last}",
+            topic.name,
+            r.last
+        );
+    }
+    assert_clean(&run);
+}
+
+#[test]
+fn a_run_that_leaves_the_terrain_has_fallen_off_and_exits_non_zero() {
+    let dir = std::env::temp_dir().join(format!("rover-fell-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("short.csv");
+    std::fs::write(&file, "x,z\n-0.6,0\n1.0,0\n").unwrap();
+    let mut run = Run::new("fell_off");
+    let kind = "terrain.kind=profile".to_string();
+    let path = format!("terrain.file=\"{}\"", file.display());
+    let (ok, out, err) = run.run(&[&kind, &path, "stack.distance_m=3.0"], LIMIT);
+    assert!(!ok, "a run off the end of its terrain exited 0\n{out}");
+    let s = run.summary();
+    assert_eq!(s["outcome"], "fell_off", "{s}");
+    assert!(err.contains("fell_off"), "{err}");
+    let x = f64s(&s["final_position_m"])[0];
+    assert!(x < 1.0, "the run went on to x = {x}");
+    assert_clean(&run);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_restarted_recorder_keeps_everything_an_earlier_one_wrote() {
+    let mut run = Run::new("rec_restart");
+    run.spawn(&["stack.distance_m=1.5"]);
+    let start = Instant::now();
+    kill_at(&run, &["recorder"], 600, start);
+    let (ok, out, err) = run.wait(LIMIT);
+    assert!(ok, "{out}\n{err}");
+    let s = run.summary();
+    assert_eq!(s["restarts_by_process"]["recorder"], 1);
+    let t = trace(&run);
+    let ticks = t.ticks("sim/truth");
+    assert_eq!(ticks.first(), Some(&0), "the start of the run is gone");
+    assert!(
+        ticks.len() as f64 > 0.5 * s["ticks"].as_f64().unwrap(),
+        "{} of {} ticks kept",
+        ticks.len(),
+        s["ticks"]
+    );
+    // What is missing is the outage, and the summary lists it.
+    let missing = t.check_ticks("sim/truth").missing;
+    assert_eq!(
+        s["trace_gaps"]["sim/truth"].as_u64().unwrap_or(0),
+        missing,
+        "{s}"
+    );
+    assert!(
+        !run.mcap().with_extension("mcap.part1").exists(),
+        "segments left beside the trace"
+    );
+    assert_clean(&run);
+}
+
+#[test]
+fn a_recorder_killed_for_good_leaves_a_trace_that_reads_to_its_end() {
+    let mut run = Run::new("rec_dead");
+    run.spawn(&[
+        "stack.distance_m=1.0",
+        "process.recorder.restart=\"never\"",
+        "process.recorder.required=false",
+    ]);
+    let start = Instant::now();
+    kill_at(&run, &["recorder"], 500, start);
+    let (ok, out, err) = run.wait(LIMIT);
+    assert!(ok, "{out}\n{err}");
+    let t = trace(&run);
+    let ticks = t.ticks("sim/truth");
+    assert_eq!(ticks.first(), Some(&0));
+    assert!(ticks.len() > 100, "{} ticks", ticks.len());
+    assert_clean(&run);
+}
