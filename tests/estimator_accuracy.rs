@@ -28,7 +28,7 @@ mod common;
 
 use controller::Controller;
 use estimator::Estimator;
-use motor_driver::{EncoderRates, MotorDriver};
+use motor_driver::MotorDriver;
 use optimiser::Optimiser;
 use rover_config::LaunchConfig;
 use sensor::SensorConverter;
@@ -64,7 +64,6 @@ fn closed_loop(cfg: &LaunchConfig) -> Vec<(SimTruth, State)> {
     let mut opt = Optimiser::from_config(cfg);
     let mut ctl = Controller::new(cfg);
     let mut driver = MotorDriver::new(cfg);
-    let mut encoders = EncoderRates::new(cfg.sensors.encoder_cpr);
 
     let mut hw = HwSensors::default();
     let mut truth = SimTruth::default();
@@ -85,8 +84,7 @@ fn closed_loop(cfg: &LaunchConfig) -> Vec<(SimTruth, State)> {
         let torques = opt.solve_sample(state.header, &state);
         ctl.observe_sensors(&sensors);
         ctl.update(&state, Some(&torques), tick, dt, &mut cmd);
-        let rates = encoders.update(&hw, dt);
-        driver.update(Some(&cmd), tick, rates, dt, &mut motors);
+        driver.update(Some(&cmd), tick, dt, &mut motors);
         sim.step(Some(&motors));
     }
     out
