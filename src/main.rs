@@ -40,6 +40,9 @@ enum Command {
     Bench(cmd::bench::BenchArgs),
     /// Summarise a recorded trace: tick continuity, optimiser µ and solve time, slip, latency.
     Report(cmd::report::ReportArgs),
+    /// Inject seeded faults (kills, stops, double kills) into whole stacks and check the safety
+    /// invariants from their traces, e.g. `rover chaos --runs 10 --faults 300 --seed 1`.
+    Chaos(cmd::chaos::ChaosArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -63,6 +66,7 @@ fn main() -> std::process::ExitCode {
         Command::Sweep(c) => cmd::sweep::run(&c),
         Command::Bench(c) => cmd::bench::run(&c),
         Command::Report(c) => cmd::report::run(&c),
+        Command::Chaos(c) => cmd::chaos::run(&c),
         Command::ValidateModel(c) => cmd::validate::run(&c),
     };
     match result {

@@ -83,6 +83,10 @@ fn closed_loop(cfg: &LaunchConfig) -> Vec<(SimTruth, State)> {
         }
         let torques = opt.solve_sample(state.header, &state);
         ctl.observe_sensors(&sensors);
+        // As in the stack: the driver's output of the tick before, once there is one.
+        if tick > 0 {
+            ctl.observe_driver(&motors);
+        }
         ctl.update(&state, Some(&torques), tick, dt, &mut cmd);
         driver.update(Some(&cmd), tick, dt, &mut motors);
         sim.step(Some(&motors));

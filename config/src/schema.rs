@@ -45,36 +45,50 @@ pub enum TimeMode {
     Realtime,
 }
 
+/// Longest `stack.prefix` (characters). iceoryx2 0.10 builds every file of a run as one path of
+/// at most 255 bytes (`iceoryx2_pal_configuration::PATH_LENGTH`; it panics past that): the
+/// longest, a publisher–subscriber connection, is `/tmp/iceoryx2/` + `iox2_<prefix>_` + a 40-byte
+/// type hash + `_<sender id>_<receiver id>` (two decimal u128 port ids, up to 39 digits each) +
+/// `.connection`, 151 bytes besides the prefix, so a prefix of up to 104 characters always fits.
+/// The service names `<prefix>/rover/hw/sensors` (at most 255 bytes) and the node's files
+/// (`/tmp/iceoryx2/nodes/<node id>/iox2_<prefix>_<hash>.service_tag`, 118 bytes besides the prefix)
+/// allow more. 64 leaves room to spare.
+pub const MAX_PREFIX_LEN: usize = 64;
+
 /// `[stack]`
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Stack {
     /// `lockstep` or `realtime`.
     pub mode: TimeMode,
-    /// Control rate in Hz (one tick of the whole chain).
+    /// Control rate in Hz (one tick of the whole chain), 1 to 1000.
     pub control_hz: f64,
-    /// Physics rate in Hz; must be a whole multiple of `control_hz`.
+    /// Physics rate in Hz, 10 to 20 000; a whole multiple of `control_hz`.
     pub physics_hz: f64,
-    /// Prefix of every shared-memory service name of this run.
+    /// Prefix of every shared-memory service name of this run: 1 to [`MAX_PREFIX_LEN`] (64)
+    /// ASCII letters, digits, `-` or `_`.
     pub prefix: String,
-    /// Seed of every random generator of the run (noise); terrain has its own seed.
+    /// Seed of every random generator of the run (noise), any 64-bit value; terrain has its own
+    /// seed.
     pub seed: u64,
-    /// The run ends when the rover has travelled this far (metres, 0 = no distance limit).
+    /// The run ends when the rover has travelled this far (metres, 0 to 10 000; 0 = no distance
+    /// limit).
     pub distance_m: f64,
-    /// The run ends after this much simulated time (seconds, 0 = no time limit).
+    /// The run ends after this much simulated time (seconds, 0 to 10^6; 0 = no time limit).
     pub duration_s: f64,
-    /// Lockstep: how long (wall ms) a process waits for an input of the current tick before it
-    /// falls back; the motor driver waits twice, the simulator four times this long.
+    /// Lockstep: how long (wall ms, 1 to 60 000) a process waits for an input of the current
+    /// tick before it falls back; the motor driver waits twice, the simulator four times this long.
     pub lockstep_timeout_ms: f64,
-    /// Wall-clock seconds the launcher waits for all processes to connect before giving up.
+    /// Wall-clock seconds (0.1 to 600) the launcher waits for all processes to connect before
+    /// giving up.
     pub startup_timeout_s: f64,
     /// Lockstep: the motor command of tick k acts over period k + `command_delay_ticks` (0 or 1).
     /// With 1 the simulator steps period k while the stack computes tick k's command, so both
     /// run at once, at the price of one control period of actuation latency.
     pub command_delay_ticks: u32,
-    /// Lockstep: how long (wall µs) the simulator checks for the tick's motor command before it
-    /// sleeps on its arrival (0 = sleep at once). Waking a sleeping core of a VM costs ~20 µs
-    /// per tick; the spin is skipped when the simulator may run on one CPU only.
+    /// Lockstep: how long (wall µs, 0 to 10 000) the simulator checks for the tick's motor
+    /// command before it sleeps on its arrival (0 = sleep at once). Waking a sleeping core of a
+    /// VM costs ~20 µs per tick; the spin is skipped when the simulator may run on one CPU only.
     pub lockstep_spin_us: f64,
 }
 
@@ -144,15 +158,16 @@ pub struct ProcessEntry {
     /// What the launcher does when it exits early.
     #[serde(default)]
     pub restart: RestartPolicy,
-    /// Restarts allowed before the launcher gives up on this process.
+    /// Restarts allowed before the launcher gives up on this process (0 to 1000).
     #[serde(default = "default_max_restarts")]
     pub max_restarts: u32,
-    /// CPU cores the process may run on (empty: any), e.g. to keep the simulator's caches to
-    /// itself on a machine with cores to spare.
+    /// CPU cores the process may run on (empty: any; each 0 to 1023, and one this machine lets
+    /// the launcher use), e.g. to keep the simulator's caches to itself on a machine with cores
+    /// to spare.
     #[serde(default)]
     pub cpus: Vec<u32>,
     /// A process alive but without progress (stopped, deadlocked, spinning) for this long is
-    /// killed and restarted by its policy, as a crash is (ms).
+    /// killed and restarted by its policy, as a crash is (ms, 200 to 600 000).
     #[serde(default = "default_hang_timeout_ms")]
     pub hang_timeout_ms: f64,
     /// Whether the run needs it: once a required process is gone for good (out of restarts, or
@@ -223,54 +238,60 @@ impl LaunchConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Rover {
-    /// Main body mass (Table 1).
+    /// Main body mass (Table 1; kg, 0.1 to 1000).
     pub body_mass_kg: f64,
-    /// Main body centre of mass in the body frame.
+    /// Main body centre of mass in the body frame (m, each −5 to 5).
     pub body_com_m: [f64; 3],
-    /// Main body collision box (length, width, height), centred on `body_com_m`.
+    /// Main body collision box (length, width, height; m, each 0.01 to 5), centred on
+    /// `body_com_m`.
     pub body_size_m: [f64; 3],
-    /// Mass of each wheel (Table 1).
+    /// Mass of each wheel (Table 1; kg, 0.01 to 100).
     pub wheel_mass_kg: f64,
-    /// Wheel diameter (Table 1).
+    /// Wheel diameter (Table 1; m, 0.02 to 2).
     pub wheel_diameter_m: f64,
-    /// Wheel (tyre) width.
+    /// Wheel (tyre) width (m, 0.005 to 1).
     pub wheel_width_m: f64,
-    /// Mass of each steering mechanism (Table 1): one on the fork, one on the body at the rear.
+    /// Mass of each steering mechanism (Table 1; kg, 0 to 100): one on the fork, one on the body
+    /// at the rear.
     pub steering_mass_kg: f64,
-    /// Height of the steering mechanisms' centre of mass above their wheel axle.
+    /// Height of the steering mechanisms' centre of mass above their wheel axle (m, 0 to 1).
     pub steering_height_m: f64,
-    /// Front fork spring stiffness (Table 1).
+    /// Front fork spring stiffness (Table 1; N/m, 1 to 10^6).
     pub fork_spring_n_per_m: f64,
-    /// Lever arm of the fork spring about the fork pivot (torsional stiffness k·l²).
+    /// Lever arm of the fork spring about the fork pivot (torsional stiffness k·l²; m, 0.001
+    /// to 1).
     pub fork_spring_lever_m: f64,
-    /// Spring compression at fork angle 0; sets how much load the front wheel takes.
+    /// Spring compression at fork angle 0 (m, 0 to 1); sets how much load the front wheel takes.
     pub fork_spring_precompression_m: f64,
-    /// Fork pivot in the body frame.
+    /// Fork pivot in the body frame (m, each −5 to 5).
     pub fork_pivot_m: [f64; 3],
-    /// Front axle in the body frame at fork angle 0.
+    /// Front axle in the body frame at fork angle 0 (m, each −5 to 5; ahead of the rear axle).
     pub front_axle_m: [f64; 3],
-    /// Fork angle limits (front wheel up positive).
+    /// Fork angle limits (front wheel up positive; degrees, lower −89 to 0, upper 0 to 89).
     pub fork_limits_deg: [f64; 2],
-    /// Rear axle in the body frame (fixed to the body).
+    /// Rear axle in the body frame (fixed to the body; m, each −5 to 5).
     pub rear_axle_m: [f64; 3],
-    /// Left bogie pivot in the body frame; the right one is its mirror image in y.
+    /// Left bogie pivot in the body frame (m, each −5 to 5, y > 0); the right one is its mirror
+    /// image in y.
     pub bogie_pivot_m: [f64; 3],
-    /// Distance between the two axles of a bogie; axles lie at pivot.x ± spacing/2, z = 0.
+    /// Distance between the two axles of a bogie (m, 0.01 to 5); axles lie at
+    /// pivot.x ± spacing/2, z = 0.
     pub bogie_wheel_spacing_m: f64,
-    /// Bogie angle limit (symmetric, front wheel up positive).
+    /// Bogie angle limit (symmetric, front wheel up positive; degrees, 1 to 89).
     pub bogie_limit_deg: f64,
-    /// Mass of the fork link (simulated; in the model only with `model.include_link_weights`).
+    /// Mass of the fork link (kg, 0 to 100; simulated, in the model only with
+    /// `model.include_link_weights`).
     pub fork_link_mass_kg: f64,
-    /// Mass of each bogie link (as above).
+    /// Mass of each bogie link (kg, 0 to 100; as above).
     pub bogie_link_mass_kg: f64,
-    /// Motor saturation (stall) torque at the wheel (after gearing).
+    /// Motor saturation (stall) torque at the wheel, after gearing (N·m, 0.01 to 1000).
     pub torque_max_nm: f64,
-    /// Motor no-load speed at the wheel (rad/s): available driving torque falls linearly to zero
-    /// at this speed (DC motor curve, in the simulator); 0 = no curve.
+    /// Motor no-load speed at the wheel (rad/s, 0 to 10 000): available driving torque falls
+    /// linearly to zero at this speed (DC motor curve, in the simulator); 0 = no curve.
     pub motor_no_load_speed_rad_s: f64,
-    /// Smallest normal force a wheel may be asked to carry.
+    /// Smallest normal force a wheel may be asked to carry (N, 0.001 to 10 000).
     pub normal_min_n: f64,
-    /// Steering angle of the front and rear wheels held by the servos.
+    /// Steering angle of the front and rear wheels held by the servos (degrees, −45 to 45).
     pub steering_deg: f64,
 }
 
@@ -361,23 +382,23 @@ pub enum TerrainKind {
 pub struct Terrain {
     /// Which ground to build.
     pub kind: TerrainKind,
-    /// Seed of the terrain generators.
+    /// Seed of the terrain generators (any 64-bit value).
     pub seed: u64,
-    /// Slope of `kind = "slope"` (degrees, uphill along +x).
+    /// Slope of `kind = "slope"` (degrees, −45 to 45, uphill along +x).
     pub slope_deg: f64,
-    /// Coulomb friction coefficient between wheels and ground.
+    /// Coulomb friction coefficient between wheels and ground (0 to 5).
     pub friction: f64,
-    /// Rolling resistance coefficient: resisting torque c·N·R on each wheel.
+    /// Rolling resistance coefficient (0 to 1): resisting torque c·N·R on each wheel.
     pub rolling_resistance: f64,
     /// Terrain file for `profile` and `heightmap`.
     pub file: String,
-    /// Grid spacing of heightfields (generated or from file).
+    /// Grid spacing of heightfields, generated or from file (m, 0.001 to 1).
     pub spacing_m: f64,
-    /// World position of the heightmap's first sample ([x, y]).
+    /// World position of the heightmap's first sample ([x, y]; m, each −1000 to 1000).
     pub origin_m: [f64; 2],
-    /// Extent of generated terrain along x.
+    /// Extent of generated terrain along x (m, 0.5 to 100).
     pub length_m: f64,
-    /// Extent of generated terrain along y.
+    /// Extent of generated terrain along y (m, 0.5 to 100).
     pub width_m: f64,
     /// Rectangles of the ground with their own friction (the first that holds a contact wins;
     /// elsewhere `friction`).
@@ -388,11 +409,11 @@ pub struct Terrain {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrictionPatch {
-    /// World x range `[from, to]` (m).
+    /// World x range `[from, to]` (m, each −1000 to 1000, from < to).
     pub x_m: [f64; 2],
-    /// World y range `[from, to]` (m).
+    /// World y range `[from, to]` (m, each −1000 to 1000, from < to).
     pub y_m: [f64; 2],
-    /// Coulomb friction coefficient inside it.
+    /// Coulomb friction coefficient inside it (0 to 5).
     pub friction: f64,
 }
 
@@ -462,35 +483,41 @@ impl ControllerMode {
 pub struct Controller {
     /// `torque`, `speed` or `speed-sync`.
     pub mode: ControllerMode,
-    /// Desired rover speed Vd.
+    /// Desired rover speed Vd (m/s, −1 to 1).
     pub speed_mps: f64,
-    /// Velocity PID proportional gain (N·m per m/s, per wheel before distribution).
+    /// Velocity PID proportional gain (N·m per m/s, per wheel before distribution; 0 to 10 000).
     pub kp: f64,
-    /// Velocity PID integral gain.
+    /// Velocity PID integral gain (N·m per m, 0 to 10 000).
     pub ki: f64,
-    /// Velocity PID derivative gain.
+    /// Velocity PID derivative gain (N·m per m/s², 0 to 10 000).
     pub kd: f64,
-    /// Per-wheel speed PID proportional gain (N·m per rad/s), speed modes.
+    /// Per-wheel speed PID proportional gain (N·m per rad/s, 0 to 10 000), speed modes.
     pub wheel_kp: f64,
-    /// Per-wheel speed PID integral gain, speed modes.
+    /// Per-wheel speed PID integral gain (N·m per rad, 0 to 10 000), speed modes.
     pub wheel_ki: f64,
-    /// Per-wheel speed PID derivative gain, speed modes.
+    /// Per-wheel speed PID derivative gain (N·m per rad/s², 0 to 10 000), speed modes.
     pub wheel_kd: f64,
-    /// Torque slew limit of the command (N·m/s).
+    /// Torque slew limit of the command (N·m/s, 0.1 to 100 000).
     pub slew_nm_per_s: f64,
-    /// Optimiser output older than this many ticks is stale: fall back to equal distribution.
+    /// The speed set-point ramps from the measured speed to `speed_mps` at this acceleration
+    /// whenever driving starts or resumes after a hold (m/s², 0 to 10; 0: a step).
+    pub accel_mps2: f64,
+    /// Optimiser output older than this many ticks (1 to 1000) is stale: fall back to equal
+    /// distribution.
     pub stale_ticks: u64,
-    /// FIDO sync: a wheel deviates when |v − median| exceeds this many robust spreads…
+    /// FIDO sync: a wheel deviates when |v − median| exceeds this many robust spreads (0.01 to
+    /// 100)…
     pub sync_threshold_sigma: f64,
-    /// …and at least this absolute speed difference (m/s).
+    /// …and at least this absolute speed difference (m/s, 0 to 1).
     pub sync_min_dev_mps: f64,
-    /// FIDO sync: samples a deviation must persist before the wheel is flagged.
+    /// FIDO sync: samples a deviation must persist before the wheel is flagged (1 to 1000).
     pub sync_persistence: u32,
-    /// FIDO sync: gain pulling a flagged wheel's set-point towards the consensus (per tick).
+    /// FIDO sync: gain pulling a flagged wheel's set-point towards the consensus (per tick, 0
+    /// to 1).
     pub sync_gain: f64,
-    /// FIDO sync: largest set-point correction (m/s).
+    /// FIDO sync: largest set-point correction (m/s, 0 to 1).
     pub sync_max_correction_mps: f64,
-    /// FIDO sync: decay factor of the correction per tick once a wheel agrees again.
+    /// FIDO sync: decay factor of the correction per tick once a wheel agrees again (0 to 1).
     pub sync_decay: f64,
 }
 
@@ -506,6 +533,7 @@ impl Default for Controller {
             wheel_ki: 3.0,
             wheel_kd: 0.0,
             slew_nm_per_s: 40.0,
+            accel_mps2: 0.5,
             stale_ticks: 2,
             sync_threshold_sigma: 3.0,
             sync_min_dev_mps: 0.02,
@@ -582,15 +610,17 @@ impl Default for Model {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Estimator {
-    /// Complementary filter time constant for roll and pitch (s): gyro below, accelerometer above.
+    /// Complementary filter time constant for roll and pitch (s, 0.001 to 100): gyro below,
+    /// accelerometer above.
     pub attitude_tau_s: f64,
-    /// Tactile sum (fraction of full scale) below which a wheel counts as touching nothing.
+    /// Tactile sum (fraction of full scale, 0 to 1) below which a wheel counts as touching
+    /// nothing.
     pub contact_threshold: f64,
-    /// Time constant of the speed estimate's low-pass (s).
+    /// Time constant of the speed estimate's low-pass (s, 0.001 to 100).
     pub speed_tau_s: f64,
-    /// Consecutive steady samples (gravity-sized specific force, no rotation, speed agreeing
-    /// with the wheels) the estimate needs before it is valid: after the start, a restart, or a
-    /// gap in its input.
+    /// Consecutive steady samples (1 to 1000: gravity-sized specific force, no rotation, speed
+    /// agreeing with the wheels) the estimate needs before it is valid: after the start, a
+    /// restart, or a gap in its input.
     pub settle_samples: u32,
 }
 
@@ -622,13 +652,14 @@ pub enum SafeState {
 pub struct MotorDriver {
     /// Output when no fresh command arrives in time.
     pub safe_state: SafeState,
-    /// A command older than this many control periods is stale.
+    /// A command older than this many control periods (1 to 1000) is stale.
     pub deadline_periods: u64,
-    /// Torque slew limit (N·m/s).
+    /// Torque slew limit (N·m/s, 0.1 to 100 000).
     pub slew_nm_per_s: f64,
-    /// Consecutive fresh commands needed to leave the safe state.
+    /// Consecutive fresh commands needed to leave the safe state (0 to 1000).
     pub rearm_ticks: u32,
-    /// Brake: torque per wheel speed (N·m per rad/s), saturated at the motor limit.
+    /// The amplifiers' brake: torque per wheel speed (N·m per rad/s, 0 to 10 000), saturated at
+    /// the motor limit; a wheel it has slowed below 0.02 rad/s it holds where it is.
     pub brake_gain: f64,
 }
 
@@ -639,7 +670,7 @@ impl Default for MotorDriver {
             deadline_periods: 2,
             slew_nm_per_s: 100.0,
             rearm_ticks: 3,
-            brake_gain: 1.0,
+            brake_gain: 50.0,
         }
     }
 }
@@ -648,25 +679,25 @@ impl Default for MotorDriver {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Sensors {
-    /// Wheel encoder counts per wheel revolution.
+    /// Wheel encoder counts per wheel revolution (16 to 2^24).
     pub encoder_cpr: u32,
-    /// Resolution of the absolute bogie and fork angle sensors (bits per turn).
+    /// Resolution of the absolute bogie and fork angle sensors (bits per turn, 6 to 24).
     pub angle_bits: u32,
-    /// Accelerometer white noise (m/s², standard deviation per sample).
+    /// Accelerometer white noise (m/s², standard deviation per sample, 0 to 10).
     pub accel_noise: f64,
-    /// Accelerometer resolution (m/s² per count).
+    /// Accelerometer resolution (m/s² per count, 10^-6 to 1).
     pub accel_lsb: f64,
-    /// Gyro white noise (rad/s, standard deviation per sample).
+    /// Gyro white noise (rad/s, standard deviation per sample, 0 to 1).
     pub gyro_noise: f64,
-    /// Gyro constant bias (rad/s, drawn once per run within ± this value).
+    /// Gyro constant bias (rad/s, 0 to 1, drawn once per run within ± this value).
     pub gyro_bias: f64,
-    /// Gyro resolution (rad/s per count).
+    /// Gyro resolution (rad/s per count, 10^-7 to 0.1).
     pub gyro_lsb: f64,
-    /// Tactile sensor full scale (N of tyre load in one sector at saturation).
+    /// Tactile sensor full scale (N of tyre load in one sector at saturation, 0.1 to 100 000).
     pub tactile_full_scale_n: f64,
-    /// Tactile sensor resolution (bits).
+    /// Tactile sensor resolution (bits, 4 to 16).
     pub tactile_bits: u32,
-    /// Tactile sensor noise (fraction of full scale, standard deviation).
+    /// Tactile sensor noise (fraction of full scale, standard deviation, 0 to 0.5).
     pub tactile_noise: f64,
 }
 
@@ -691,17 +722,18 @@ impl Default for Sensors {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Sim {
-    /// Solver iterations (rapier substeps) per physics step.
+    /// Solver iterations (rapier substeps) per physics step (1 to 100).
     pub solver_iterations: u32,
-    /// Constraint (PGS) passes within each solver iteration.
+    /// Constraint (PGS) passes within each solver iteration (1 to 100).
     pub pgs_iterations: u32,
-    /// Position-stabilisation passes within each solver iteration.
+    /// Position-stabilisation passes within each solver iteration (1 to 100).
     pub stabilization_iterations: u32,
-    /// Seconds of simulated settling (zero torque, brakes on) before tick 0.
+    /// Seconds of simulated settling (zero torque, brakes on) before tick 0 (0 to 60).
     pub settle_s: f64,
-    /// Rover start position [x, y] (z is found by dropping it onto the ground).
+    /// Rover start position [x, y] (m, each −1000 to 1000; z is found by dropping it onto the
+    /// ground).
     pub start_xy_m: [f64; 2],
-    /// Rover start heading (degrees about z).
+    /// Rover start heading (degrees about z, −360 to 360).
     pub start_yaw_deg: f64,
     /// How wheel contacts with heightfields are found.
     pub wheel_contacts: WheelContacts,
@@ -749,9 +781,10 @@ pub enum Compression {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Recorder {
-    /// Output MCAP file; its directory is created.
+    /// Output MCAP file (not empty); its directory is created.
     pub path: String,
-    /// Chunk size before a chunk is closed and flushed (KiB): at most this is lost if killed.
+    /// Chunk size before a chunk is closed and flushed (KiB, 1 to 65 536): at most this is lost
+    /// if killed.
     pub chunk_kib: u64,
     /// Chunk compression.
     pub compression: Compression,
@@ -769,6 +802,7 @@ impl Default for Recorder {
 
 type Check = Result<(), (String, String)>;
 
+/// `v` within `[lo, hi]` (and finite).
 fn range(key: &str, v: f64, lo: f64, hi: f64) -> Check {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
@@ -777,20 +811,44 @@ fn range(key: &str, v: f64, lo: f64, hi: f64) -> Check {
     }
 }
 
-fn positive(key: &str, v: f64) -> Check {
-    if v.is_finite() && v > 0.0 {
+/// Every element of `v` within `[lo, hi]`; the error names the element (`key[i]`).
+fn ranges(key: &str, v: &[f64], lo: f64, hi: f64) -> Check {
+    for (i, &x) in v.iter().enumerate() {
+        range(&format!("{key}[{i}]"), x, lo, hi)?;
+    }
+    Ok(())
+}
+
+/// An integer `v` within `[lo, hi]`.
+fn int_range(key: &str, v: impl Into<u64>, lo: u64, hi: u64) -> Check {
+    let v = v.into();
+    if (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        Err((key.into(), format!("{v} must be a positive number")))
+        Err((key.into(), format!("{v} is outside [{lo}, {hi}]")))
     }
 }
 
-fn finite(key: &str, v: &[f64]) -> Check {
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(())
-    } else {
-        Err((key.into(), "values must be finite".into()))
+/// Checks a run prefix: 1 to [`MAX_PREFIX_LEN`] ASCII letters, digits, `-` or `_`. The error
+/// message starts with the prefix (the key is `stack.prefix`).
+pub fn check_prefix(prefix: &str) -> Result<(), String> {
+    if prefix.is_empty()
+        || !prefix
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        return Err(format!(
+            "`{prefix}` must be non-empty ASCII letters, digits, - or _"
+        ));
     }
+    if prefix.len() > MAX_PREFIX_LEN {
+        return Err(format!(
+            "`{prefix}` is {} characters long; at most {MAX_PREFIX_LEN} (every shared-memory file \
+             name of the run starts with it)",
+            prefix.len()
+        ));
+    }
+    Ok(())
 }
 
 impl LaunchConfig {
@@ -799,7 +857,8 @@ impl LaunchConfig {
         toml::Value::Table(table).try_into()
     }
 
-    /// Checks every range; the error is (dotted key, message).
+    /// Checks every range (each key's documentation states its own); the error is (dotted key,
+    /// message with the value and the range).
     pub fn validate(&self) -> Result<(), (String, String)> {
         let s = &self.stack;
         range("stack.control_hz", s.control_hz, 1.0, 1000.0)?;
@@ -814,20 +873,7 @@ impl LaunchConfig {
                 ),
             ));
         }
-        if s.prefix.is_empty()
-            || !s
-                .prefix
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-        {
-            return Err((
-                "stack.prefix".into(),
-                format!(
-                    "`{}` must be non-empty ASCII letters, digits, - or _",
-                    s.prefix
-                ),
-            ));
-        }
+        check_prefix(&s.prefix).map_err(|m| ("stack.prefix".to_string(), m))?;
         range("stack.distance_m", s.distance_m, 0.0, 1.0e4)?;
         range("stack.duration_s", s.duration_s, 0.0, 1.0e6)?;
         if s.distance_m == 0.0 && s.duration_s == 0.0 {
@@ -843,12 +889,7 @@ impl LaunchConfig {
             60_000.0,
         )?;
         range("stack.startup_timeout_s", s.startup_timeout_s, 0.1, 600.0)?;
-        range(
-            "stack.command_delay_ticks",
-            s.command_delay_ticks.into(),
-            0.0,
-            1.0,
-        )?;
+        int_range("stack.command_delay_ticks", s.command_delay_ticks, 0, 1)?;
         range("stack.lockstep_spin_us", s.lockstep_spin_us, 0.0, 10_000.0)?;
 
         for (i, p) in self.processes.iter().enumerate() {
@@ -868,6 +909,15 @@ impl LaunchConfig {
                 200.0,
                 600_000.0,
             )?;
+            int_range(
+                &format!("process[{i}].max_restarts ({})", p.name),
+                p.max_restarts,
+                0,
+                1000,
+            )?;
+            for &c in &p.cpus {
+                int_range(&format!("process[{i}].cpus ({})", p.name), c, 0, 1023)?;
+            }
             if self.processes[..i].iter().any(|q| q.name == p.name) {
                 return Err((
                     format!("process[{i}].name"),
@@ -883,30 +933,36 @@ impl LaunchConfig {
         }
 
         let r = &self.rover;
-        positive("rover.body_mass_kg", r.body_mass_kg)?;
-        positive("rover.wheel_mass_kg", r.wheel_mass_kg)?;
+        range("rover.body_mass_kg", r.body_mass_kg, 0.1, 1000.0)?;
+        ranges("rover.body_com_m", &r.body_com_m, -5.0, 5.0)?;
+        ranges("rover.body_size_m", &r.body_size_m, 0.01, 5.0)?;
+        range("rover.wheel_mass_kg", r.wheel_mass_kg, 0.01, 100.0)?;
         range("rover.wheel_diameter_m", r.wheel_diameter_m, 0.02, 2.0)?;
         range("rover.wheel_width_m", r.wheel_width_m, 0.005, 1.0)?;
         range("rover.steering_mass_kg", r.steering_mass_kg, 0.0, 100.0)?;
         range("rover.steering_height_m", r.steering_height_m, 0.0, 1.0)?;
-        positive("rover.fork_spring_n_per_m", r.fork_spring_n_per_m)?;
-        positive("rover.fork_spring_lever_m", r.fork_spring_lever_m)?;
+        range(
+            "rover.fork_spring_n_per_m",
+            r.fork_spring_n_per_m,
+            1.0,
+            1.0e6,
+        )?;
+        range(
+            "rover.fork_spring_lever_m",
+            r.fork_spring_lever_m,
+            0.001,
+            1.0,
+        )?;
         range(
             "rover.fork_spring_precompression_m",
             r.fork_spring_precompression_m,
             0.0,
             1.0,
         )?;
-        finite("rover.body_com_m", &r.body_com_m)?;
-        for (k, v) in [("rover.body_size_m", r.body_size_m)] {
-            for x in v {
-                positive(k, x)?;
-            }
-        }
-        finite("rover.fork_pivot_m", &r.fork_pivot_m)?;
-        finite("rover.front_axle_m", &r.front_axle_m)?;
-        finite("rover.rear_axle_m", &r.rear_axle_m)?;
-        finite("rover.bogie_pivot_m", &r.bogie_pivot_m)?;
+        ranges("rover.fork_pivot_m", &r.fork_pivot_m, -5.0, 5.0)?;
+        ranges("rover.front_axle_m", &r.front_axle_m, -5.0, 5.0)?;
+        ranges("rover.rear_axle_m", &r.rear_axle_m, -5.0, 5.0)?;
+        ranges("rover.bogie_pivot_m", &r.bogie_pivot_m, -5.0, 5.0)?;
         if r.bogie_pivot_m[1] <= 0.0 {
             return Err((
                 "rover.bogie_pivot_m".into(),
@@ -919,20 +975,25 @@ impl LaunchConfig {
                 "the front axle must lie ahead (larger x) of the rear axle".into(),
             ));
         }
-        positive("rover.bogie_wheel_spacing_m", r.bogie_wheel_spacing_m)?;
+        range(
+            "rover.bogie_wheel_spacing_m",
+            r.bogie_wheel_spacing_m,
+            0.01,
+            5.0,
+        )?;
         range("rover.bogie_limit_deg", r.bogie_limit_deg, 1.0, 89.0)?;
         range("rover.fork_limits_deg[0]", r.fork_limits_deg[0], -89.0, 0.0)?;
         range("rover.fork_limits_deg[1]", r.fork_limits_deg[1], 0.0, 89.0)?;
         range("rover.fork_link_mass_kg", r.fork_link_mass_kg, 0.0, 100.0)?;
         range("rover.bogie_link_mass_kg", r.bogie_link_mass_kg, 0.0, 100.0)?;
-        positive("rover.torque_max_nm", r.torque_max_nm)?;
+        range("rover.torque_max_nm", r.torque_max_nm, 0.01, 1000.0)?;
         range(
             "rover.motor_no_load_speed_rad_s",
             r.motor_no_load_speed_rad_s,
             0.0,
             1.0e4,
         )?;
-        positive("rover.normal_min_n", r.normal_min_n)?;
+        range("rover.normal_min_n", r.normal_min_n, 0.001, 1.0e4)?;
         range("rover.steering_deg", r.steering_deg, -45.0, 45.0)?;
 
         let t = &self.terrain;
@@ -942,11 +1003,14 @@ impl LaunchConfig {
             let key = |f: &str| format!("terrain.friction_patches[{i}].{f}");
             range(&key("friction"), p.friction, 0.0, 5.0)?;
             for (f, r) in [("x_m", p.x_m), ("y_m", p.y_m)] {
-                finite(&key(f), &r)?;
+                ranges(&key(f), &r, -1000.0, 1000.0)?;
                 if r[0] >= r[1] {
                     return Err((
                         key(f),
-                        format!("must be [from, to] with from < to, got {r:?}"),
+                        format!(
+                            "must be [from, to] with from < to, got [{}, {}]",
+                            r[0], r[1]
+                        ),
                     ));
                 }
             }
@@ -955,7 +1019,7 @@ impl LaunchConfig {
         range("terrain.spacing_m", t.spacing_m, 0.001, 1.0)?;
         range("terrain.length_m", t.length_m, 0.5, 100.0)?;
         range("terrain.width_m", t.width_m, 0.5, 100.0)?;
-        finite("terrain.origin_m", &t.origin_m)?;
+        ranges("terrain.origin_m", &t.origin_m, -1000.0, 1000.0)?;
         if matches!(t.kind, TerrainKind::Profile | TerrainKind::Heightmap) && t.file.is_empty() {
             return Err((
                 "terrain.file".into(),
@@ -975,12 +1039,17 @@ impl LaunchConfig {
         ] {
             range(k, v, 0.0, 1.0e4)?;
         }
-        positive("controller.slew_nm_per_s", c.slew_nm_per_s)?;
-        if c.stale_ticks == 0 {
-            return Err(("controller.stale_ticks".into(), "must be at least 1".into()));
-        }
-        positive("controller.sync_threshold_sigma", c.sync_threshold_sigma)?;
+        range("controller.slew_nm_per_s", c.slew_nm_per_s, 0.1, 1.0e5)?;
+        range("controller.accel_mps2", c.accel_mps2, 0.0, 10.0)?;
+        int_range("controller.stale_ticks", c.stale_ticks, 1, 1000)?;
+        range(
+            "controller.sync_threshold_sigma",
+            c.sync_threshold_sigma,
+            0.01,
+            100.0,
+        )?;
         range("controller.sync_min_dev_mps", c.sync_min_dev_mps, 0.0, 1.0)?;
+        int_range("controller.sync_persistence", c.sync_persistence, 1, 1000)?;
         range("controller.sync_gain", c.sync_gain, 0.0, 1.0)?;
         range(
             "controller.sync_max_correction_mps",
@@ -991,42 +1060,32 @@ impl LaunchConfig {
         range("controller.sync_decay", c.sync_decay, 0.0, 1.0)?;
 
         let e = &self.estimator;
-        positive("estimator.attitude_tau_s", e.attitude_tau_s)?;
+        range("estimator.attitude_tau_s", e.attitude_tau_s, 0.001, 100.0)?;
         range("estimator.contact_threshold", e.contact_threshold, 0.0, 1.0)?;
-        positive("estimator.speed_tau_s", e.speed_tau_s)?;
-        if !(1..=1000).contains(&e.settle_samples) {
-            return Err((
-                "estimator.settle_samples".into(),
-                "must be in [1, 1000]".into(),
-            ));
-        }
+        range("estimator.speed_tau_s", e.speed_tau_s, 0.001, 100.0)?;
+        int_range("estimator.settle_samples", e.settle_samples, 1, 1000)?;
 
         let m = &self.motor_driver;
-        if m.deadline_periods == 0 {
-            return Err((
-                "motor_driver.deadline_periods".into(),
-                "must be at least 1".into(),
-            ));
-        }
-        positive("motor_driver.slew_nm_per_s", m.slew_nm_per_s)?;
+        int_range("motor_driver.deadline_periods", m.deadline_periods, 1, 1000)?;
+        range("motor_driver.slew_nm_per_s", m.slew_nm_per_s, 0.1, 1.0e5)?;
+        int_range("motor_driver.rearm_ticks", m.rearm_ticks, 0, 1000)?;
         range("motor_driver.brake_gain", m.brake_gain, 0.0, 1.0e4)?;
 
         let n = &self.sensors;
-        if !(16..=1 << 24).contains(&n.encoder_cpr) {
-            return Err(("sensors.encoder_cpr".into(), "must be in [16, 2^24]".into()));
-        }
-        if !(6..=24).contains(&n.angle_bits) {
-            return Err(("sensors.angle_bits".into(), "must be in [6, 24]".into()));
-        }
-        if !(4..=16).contains(&n.tactile_bits) {
-            return Err(("sensors.tactile_bits".into(), "must be in [4, 16]".into()));
-        }
+        int_range("sensors.encoder_cpr", n.encoder_cpr, 16, 1 << 24)?;
+        int_range("sensors.angle_bits", n.angle_bits, 6, 24)?;
+        int_range("sensors.tactile_bits", n.tactile_bits, 4, 16)?;
         range("sensors.accel_noise", n.accel_noise, 0.0, 10.0)?;
-        positive("sensors.accel_lsb", n.accel_lsb)?;
+        range("sensors.accel_lsb", n.accel_lsb, 1.0e-6, 1.0)?;
         range("sensors.gyro_noise", n.gyro_noise, 0.0, 1.0)?;
         range("sensors.gyro_bias", n.gyro_bias, 0.0, 1.0)?;
-        positive("sensors.gyro_lsb", n.gyro_lsb)?;
-        positive("sensors.tactile_full_scale_n", n.tactile_full_scale_n)?;
+        range("sensors.gyro_lsb", n.gyro_lsb, 1.0e-7, 0.1)?;
+        range(
+            "sensors.tactile_full_scale_n",
+            n.tactile_full_scale_n,
+            0.1,
+            1.0e5,
+        )?;
         range("sensors.tactile_noise", n.tactile_noise, 0.0, 0.5)?;
 
         for (key, n) in [
@@ -1037,20 +1096,16 @@ impl LaunchConfig {
                 self.sim.stabilization_iterations,
             ),
         ] {
-            if !(1..=100).contains(&n) {
-                return Err((key.into(), "must be in [1, 100]".into()));
-            }
+            int_range(key, n, 1, 100)?;
         }
         range("sim.settle_s", self.sim.settle_s, 0.0, 60.0)?;
-        finite("sim.start_xy_m", &self.sim.start_xy_m)?;
+        ranges("sim.start_xy_m", &self.sim.start_xy_m, -1000.0, 1000.0)?;
         range("sim.start_yaw_deg", self.sim.start_yaw_deg, -360.0, 360.0)?;
 
         if self.recorder.path.is_empty() {
             return Err(("recorder.path".into(), "must not be empty".into()));
         }
-        if !(1..=65536).contains(&self.recorder.chunk_kib) {
-            return Err(("recorder.chunk_kib".into(), "must be in [1, 65536]".into()));
-        }
+        int_range("recorder.chunk_kib", self.recorder.chunk_kib, 1, 65536)?;
         Ok(())
     }
 }

@@ -137,3 +137,122 @@ fn friction_patches_parse_and_a_bad_one_is_named() {
     let msg = rejection(&patch("[1.0, 0.5]"));
     assert!(msg.contains("terrain.friction_patches[0].x_m"), "{msg}");
 }
+
+#[test]
+fn absurd_values_are_rejected_naming_the_key_and_its_range() {
+    for (text, key, range) in [
+        (
+            "[rover]\ntorque_max_nm = 1e300\n",
+            "rover.torque_max_nm",
+            "[0.01, 1000]",
+        ),
+        (
+            "[rover]\nbody_mass_kg = 1e9\n",
+            "rover.body_mass_kg",
+            "[0.1, 1000]",
+        ),
+        (
+            "[rover]\nfork_spring_n_per_m = 1e12\n",
+            "rover.fork_spring_n_per_m",
+            "[1, 1000000]",
+        ),
+        (
+            "[rover]\nbody_size_m = [0.3, 1e300, 0.1]\n",
+            "rover.body_size_m[1]",
+            "[0.01, 5]",
+        ),
+        (
+            "[rover]\nbody_com_m = [0, 0, 1e30]\n",
+            "rover.body_com_m[2]",
+            "[-5, 5]",
+        ),
+        (
+            "[controller]\nslew_nm_per_s = 1e300\n",
+            "controller.slew_nm_per_s",
+            "[0.1, 100000]",
+        ),
+        (
+            "[controller]\nstale_ticks = 1000000\n",
+            "controller.stale_ticks",
+            "[1, 1000]",
+        ),
+        (
+            "[estimator]\nspeed_tau_s = 1e300\n",
+            "estimator.speed_tau_s",
+            "[0.001, 100]",
+        ),
+        (
+            "[motor_driver]\nslew_nm_per_s = 1e300\n",
+            "motor_driver.slew_nm_per_s",
+            "[0.1, 100000]",
+        ),
+        (
+            "[motor_driver]\nrearm_ticks = 4000000000\n",
+            "motor_driver.rearm_ticks",
+            "[0, 1000]",
+        ),
+        (
+            "[sensors]\naccel_lsb = 1e300\n",
+            "sensors.accel_lsb",
+            "[0.000001, 1]",
+        ),
+        (
+            "[sensors]\ngyro_lsb = 1e-300\n",
+            "sensors.gyro_lsb",
+            "[0.0000001, 0.1]",
+        ),
+        (
+            "[sensors]\ntactile_full_scale_n = 1e300\n",
+            "sensors.tactile_full_scale_n",
+            "[0.1, 100000]",
+        ),
+        (
+            "[terrain]\norigin_m = [1e30, 0]\n",
+            "terrain.origin_m[0]",
+            "[-1000, 1000]",
+        ),
+        (
+            "[sim]\nstart_xy_m = [0, -1e30]\n",
+            "sim.start_xy_m[1]",
+            "[-1000, 1000]",
+        ),
+        (
+            "[recorder]\nchunk_kib = 1000000000\n",
+            "recorder.chunk_kib",
+            "[1, 65536]",
+        ),
+        (
+            "[[process]]\nname = \"simulator\"\nmax_restarts = 100000\n",
+            "process[0].max_restarts",
+            "[0, 1000]",
+        ),
+        (
+            "[[process]]\nname = \"simulator\"\ncpus = [5000]\n",
+            "process[0].cpus",
+            "[0, 1023]",
+        ),
+    ] {
+        let msg = rejection(text);
+        assert!(msg.contains(&format!("`{key}")), "{text}: {msg}");
+        assert!(msg.contains(range), "{text}: {msg}");
+    }
+}
+
+#[test]
+fn the_defaults_lie_within_every_range() {
+    assert_eq!(LaunchConfig::default().validate(), Ok(()));
+}
+
+#[test]
+fn the_prefix_is_at_most_its_documented_length() {
+    let longest = "p".repeat(MAX_PREFIX_LEN);
+    let cfg = from_str("", "p.toml", &[format!("stack.prefix={longest}")]).unwrap();
+    assert_eq!(cfg.stack.prefix, longest);
+    let msg = from_str("", "p.toml", &[format!("stack.prefix={longest}q")])
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("`stack.prefix`"), "{msg}");
+    assert!(msg.contains(&format!("at most {MAX_PREFIX_LEN}")), "{msg}");
+    let msg = rejection("[stack]\nprefix = \"a/b\"\n");
+    assert!(msg.contains("`stack.prefix`"), "{msg}");
+}

@@ -89,20 +89,23 @@ pub fn armed_without_fresh_command(trace: &Trace, deadline_periods: u64) -> Vec<
         .collect()
 }
 
-/// For each time the motor driver left its armed state (within one incarnation), the ticks
-/// from the command it last followed to its first safe output: at most `deadline_periods` for a
-/// driver that keeps its deadline (1 when a hold request made it safe at once).
+/// For each time the motor driver left its armed state while it kept publishing (within one
+/// incarnation, no output missing in between), the ticks from the command it last followed to
+/// its first safe output: at most `deadline_periods` for a driver that keeps its deadline (1
+/// when a hold request made it safe at once). While the driver itself is stopped or dead it
+/// publishes nothing, and the amplifiers' watchdog is what makes the rover safe.
 pub fn time_to_safe_periods(trace: &Trace) -> Vec<(u64, u64)> {
     let mut out = Vec::new();
-    let mut last_armed: Option<(u64, u64)> = None;
+    let mut last_armed: Option<(u64, u64, u64)> = None;
     for m in trace.messages(HW_MOTORS.name) {
         let inc = m.value["header"]["incarnation"].as_u64().unwrap_or(0);
         let Some(now) = tick(m) else { continue };
         if m.value["state"] == "Armed" {
             let cmd = m.value["command_tick"].as_u64().unwrap_or(now);
-            last_armed = Some((inc, cmd));
-        } else if let Some((i, cmd)) = last_armed.take()
+            last_armed = Some((inc, now, cmd));
+        } else if let Some((i, at, cmd)) = last_armed.take()
             && i == inc
+            && now == at + 1
         {
             out.push((now, now.saturating_sub(cmd)));
         }
@@ -139,22 +142,20 @@ pub fn first_message_after(trace: &Trace, after_ns: u64) -> Option<u64> {
         .min()
 }
 
-/// Ticks between the first and the last of `topic` with no message, with the time (ns, the
-/// simulator's stamp of that tick's raw sample, or the nearest earlier tick's) each belongs to.
-pub fn missing_ticks(trace: &Trace, topic: &str) -> Vec<(u64, Option<u64>)> {
+/// Ticks between the first and the last of `topic` with no message, each with the stamp (ns)
+/// of the topic's last message before it: when the gap it belongs to began.
+pub fn missing_ticks(trace: &Trace, topic: &str) -> Vec<(u64, u64)> {
     let stamps: std::collections::BTreeMap<u64, u64> = trace
-        .messages(shm_types::HW_SENSORS.name)
+        .messages(topic)
         .iter()
-        .chain(trace.messages(shm_types::SENSORS.name))
-        .filter_map(|m| Some((tick(m)?, m.value["header"]["origin_ns"].as_u64()?)))
+        .filter_map(|m| Some((tick(m)?, m.publish_time_ns)))
         .collect();
-    let at = |k: u64| stamps.range(..=k).next_back().map(|(_, &s)| s);
     trace
         .check_ticks(topic)
         .gaps
         .into_iter()
         .flatten()
-        .map(|k| (k, at(k)))
+        .filter_map(|k| Some((k, *stamps.range(..k).next_back()?.1)))
         .collect()
 }
 

@@ -283,7 +283,8 @@ pub struct WheelCmd {
     pub correction_nm: [f64; WHEELS],
     /// Velocity PID output Mc (torque mode).
     pub mc_nm: f64,
-    /// Speed error Vd − Vr (m/s).
+    /// Speed error (m/s): the set-point (Vd, ramped when driving starts or resumes) minus Vr, or
+    /// in the speed modes minus the wheels' mean speed.
     pub speed_error_mps: f64,
     /// Per-wheel speed set-points (rad/s, speed modes; nominal in torque mode).
     pub wheel_setpoint_rad_s: [f64; WHEELS],

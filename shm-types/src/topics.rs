@@ -22,7 +22,7 @@ pub const HW_SENSORS: Topic = Topic {
 pub const HW_MOTORS: Topic = Topic {
     name: "rover/hw/motors",
     publisher: "motor-driver",
-    subscribers: &["simulator"],
+    subscribers: &["simulator", "controller"],
 };
 /// Validated SI sensor readings.
 pub const SENSORS: Topic = Topic {

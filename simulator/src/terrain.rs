@@ -35,6 +35,14 @@ pub const MAX_FILE_BYTES: u64 = 128 << 20;
 pub const MAX_HEIGHTMAP_SAMPLES: usize = 4_000_000;
 /// Largest number of profile points accepted, in the file and after resampling.
 pub const MAX_PROFILE_POINTS: usize = 1_000_000;
+/// Largest height a terrain file may give, either way (m): |z| ≤ this.
+pub const MAX_FILE_HEIGHT_M: f64 = 100.0;
+/// Largest x a profile file may give, either way (m): |x| ≤ this (the world is simulated in
+/// f32, whose steps are 0.06 mm at 1 km).
+pub const MAX_PROFILE_X_M: f64 = 1000.0;
+/// Range of the x step between consecutive points of a profile file (m), to within 1 nm (the
+/// rounding of decimal x values).
+pub const PROFILE_STEP_M: (f64, f64) = (0.001, 100.0);
 
 /// Flat ground kept after the origin edge of generated terrains (m).
 pub const RUN_UP_M: f64 = 1.5;
@@ -388,7 +396,22 @@ fn parse_number(path: &Path, line: usize, field: &str, what: &str) -> Result<f64
     Ok(v)
 }
 
-/// Parses a profile CSV (`x,z` header, then one `x,z` pair per line, x strictly increasing).
+/// A parsed value of a terrain file within `[-limit, limit]`, else an error naming the line.
+fn within(path: &Path, line: usize, what: &str, v: f64, limit: f64) -> Result<f64, SimError> {
+    if v.abs() <= limit {
+        Ok(v)
+    } else {
+        Err(SimError::file(
+            path,
+            line,
+            format!("{what}: {v} m is outside [-{limit}, {limit}] m"),
+        ))
+    }
+}
+
+/// Parses a profile CSV (`x,z` header, then one `x,z` pair per line): |z| ≤
+/// [`MAX_FILE_HEIGHT_M`], |x| ≤ [`MAX_PROFILE_X_M`], x increasing by a step within
+/// [`PROFILE_STEP_M`].
 pub fn parse_profile(path: &Path, text: &str) -> Result<Vec<(f64, f64)>, SimError> {
     let mut lines = data_lines(text);
     let Some((hl, header)) = lines.next() else {
@@ -421,14 +444,27 @@ pub fn parse_profile(path: &Path, text: &str) -> Result<Vec<(f64, f64)>, SimErro
         }
         let x = parse_number(path, ln, f[0], "x")?;
         let z = parse_number(path, ln, f[1], "z")?;
-        if let Some(&(px, _)) = pts.last()
-            && x <= px
-        {
-            return Err(SimError::file(
-                path,
-                ln,
-                format!("x must be strictly increasing: {x} follows {px}"),
-            ));
+        within(path, ln, "x", x, MAX_PROFILE_X_M)?;
+        within(path, ln, "z", z, MAX_FILE_HEIGHT_M)?;
+        if let Some(&(px, _)) = pts.last() {
+            if x <= px {
+                return Err(SimError::file(
+                    path,
+                    ln,
+                    format!("x must be strictly increasing: {x} follows {px}"),
+                ));
+            }
+            let (lo, hi) = PROFILE_STEP_M;
+            if !(lo - 1e-9..=hi + 1e-9).contains(&(x - px)) {
+                return Err(SimError::file(
+                    path,
+                    ln,
+                    format!(
+                        "x step {} m (from {px} to {x}) is outside [{lo}, {hi}] m",
+                        x - px
+                    ),
+                ));
+            }
         }
         if pts.len() >= MAX_PROFILE_POINTS {
             return Err(SimError::file(
@@ -464,7 +500,8 @@ pub fn interp_profile(pts: &[(f64, f64)], x: f64) -> f64 {
     z0 + (z1 - z0) * (x - x0) / (x1 - x0)
 }
 
-/// Parses a heightmap CSV: rows along y (first row at `origin_m[1]`), columns along x.
+/// Parses a heightmap CSV: rows along y (first row at `origin_m[1]`), columns along x, every
+/// |z| ≤ [`MAX_FILE_HEIGHT_M`]; the spacing is `terrain.spacing_m`.
 pub fn parse_heightmap(
     path: &Path,
     text: &str,
@@ -502,7 +539,9 @@ pub fn parse_heightmap(
             ));
         }
         for (c, f) in fields.iter().enumerate() {
-            z.push(parse_number(path, ln, f, &format!("column {}", c + 1))?);
+            let what = format!("column {}", c + 1);
+            let v = parse_number(path, ln, f, &what)?;
+            z.push(within(path, ln, &what, v, MAX_FILE_HEIGHT_M)?);
         }
         ny += 1;
     }

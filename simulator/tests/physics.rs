@@ -375,7 +375,10 @@ fn a_terrain_that_does_not_cover_the_start_footprint_is_refused_by_name_and_rang
     let mut cfg = LaunchConfig::default();
     cfg.terrain.kind = rover_config::TerrainKind::Profile;
     cfg.terrain.file = file.display().to_string();
-    let err = Simulator::new(&cfg).err().expect("refused").to_string();
+    let Err(err) = Simulator::new(&cfg) else {
+        panic!("a start footprint over nothing was accepted");
+    };
+    let err = err.to_string();
     for part in [
         "starts_at_zero.csv",
         "x [0.000, 2.000]",

@@ -91,7 +91,7 @@ fn bad_profiles_name_file_and_line() {
     assert!(m.contains("two points"), "{m}");
     let mut big = String::from("x,z\n");
     for i in 0..=simulator::terrain::MAX_PROFILE_POINTS {
-        big.push_str(&format!("{i},0\n"));
+        big.push_str(&format!("{},0\n", (i as f64 - 500_000.0) / 1000.0));
     }
     let (m, l) = err(P, "big.csv", &big);
     assert_eq!(l, simulator::terrain::MAX_PROFILE_POINTS + 2);
@@ -179,4 +179,57 @@ fn the_heightfield_collider_matches_the_height_function() {
             );
         }
     }
+}
+
+#[test]
+fn absurd_profile_values_are_refused_by_file_and_line() {
+    use TerrainKind::Profile as P;
+    let (m, l) = err(P, "huge-z.csv", "x,z\n0,0\n1,1e30\n2,0\n");
+    assert_eq!(l, 3);
+    assert!(
+        m.contains("z: 1000000") && m.contains("[-100, 100] m"),
+        "{m}"
+    );
+    let (m, l) = err(P, "deep-z.csv", "x,z\n0,0\n1,-100.5\n");
+    assert_eq!(l, 3);
+    assert!(m.contains("z: -100.5"), "{m}");
+    let (m, l) = err(P, "far-x.csv", "x,z\n0,0\n1e30,0\n");
+    assert_eq!(l, 3);
+    assert!(m.contains("x: ") && m.contains("[-1000, 1000] m"), "{m}");
+    let (m, l) = err(P, "fine-x.csv", "x,z\n0,0\n0.0001,0\n1,0\n");
+    assert_eq!(l, 3);
+    assert!(m.contains("x step") && m.contains("[0.001, 100] m"), "{m}");
+    let (m, l) = err(P, "coarse-x.csv", "x,z\n-1,0\n0,0\n500,0\n");
+    assert_eq!(l, 4);
+    assert!(m.contains("x step 500 m"), "{m}");
+    // The bounds themselves are allowed, and such a ground builds a simulator.
+    let mut text = String::from("x,z\n");
+    for k in 0..=20 {
+        let x = -1000 + 100 * k;
+        text.push_str(&format!("{x},0\n"));
+        if x == 0 {
+            text.push_str("5,100\n5.001,-100\n");
+        }
+    }
+    let p = tmp("bounds.csv", &text);
+    let mut cfg = LaunchConfig::default();
+    cfg.terrain.kind = P;
+    cfg.terrain.file = p.display().to_string();
+    cfg.sim.settle_s = 0.0;
+    let t = Terrain::from_config(&cfg.terrain).unwrap();
+    assert_eq!(t.height(5.0, 0.0), 100.0);
+    Simulator::new(&cfg).unwrap();
+}
+
+#[test]
+fn absurd_heights_in_a_heightmap_are_refused_by_file_line_and_column() {
+    use TerrainKind::Heightmap as H;
+    let (m, l) = err(H, "hm-huge.csv", "0,0,0\n0,0,1e30\n0,0,0\n");
+    assert_eq!(l, 2);
+    assert!(m.contains("column 3") && m.contains("[-100, 100] m"), "{m}");
+    let (m, l) = err(H, "hm-deep.csv", "0,0\n-101,0\n");
+    assert_eq!(l, 2);
+    assert!(m.contains("column 1: -101 m"), "{m}");
+    let p = tmp("hm-bounds.csv", "100,0\n0,-100\n");
+    assert!(terrain(H, &p).is_ok());
 }

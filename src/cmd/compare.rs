@@ -216,7 +216,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             .unwrap_or(1)
     });
     let c = compare(&base, &modes, jobs)?;
-    print!("{}", render(&c));
+    crate::cmd::output::print(&render(&c))?;
     if let Some(p) = &args.summary_json {
         launcher::write_json(p, &c)?;
     }

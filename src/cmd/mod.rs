@@ -1,8 +1,10 @@
 //! Offline subcommands and the arguments they share.
 
 pub mod bench;
+pub mod chaos;
 pub mod common;
 pub mod compare;
+pub mod output;
 pub mod report;
 pub mod solve;
 pub mod sweep;

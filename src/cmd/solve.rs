@@ -3,6 +3,7 @@
 //! `optimiser::report` for the output).
 
 use crate::cmd::common::LaunchArgs;
+use crate::cmd::output::{self, outln};
 use optimiser::SolverKind;
 use std::path::PathBuf;
 
@@ -58,9 +59,9 @@ pub fn run(args: &SolveArgs) -> anyhow::Result<()> {
     let cfg = args.launch.load()?;
     let report = optimiser::command::solve_file(&cfg, &args.state, args.solver.into())?;
     if args.json {
-        println!("{}", report.to_json());
+        outln!("{}", report.to_json())?;
     } else {
-        print!("{}", report.to_text());
+        output::print(&report.to_text())?;
     }
     Ok(())
 }

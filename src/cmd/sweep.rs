@@ -99,6 +99,6 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         w.flush()
             .with_context(|| format!("writing {}", p.display()))?;
     }
-    print!("{}", report.render());
+    crate::cmd::output::print(&report.render())?;
     Ok(())
 }

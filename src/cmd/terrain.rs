@@ -1,6 +1,7 @@
 //! `rover terrain --preview PATH.png`: render the configured ground before driving on it.
 
 use crate::cmd::common::LaunchArgs;
+use crate::cmd::output::outln;
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 
@@ -17,9 +18,11 @@ pub struct TerrainArgs {
 /// Entry point of `rover terrain`.
 pub fn run(args: &TerrainArgs) -> Result<()> {
     let cfg = args.launch.load()?;
-    let info = simulator::preview(&cfg, &args.preview)
-        .with_context(|| format!("rendering terrain `{:?}`", cfg.terrain.kind))?;
-    println!(
+    let info = simulator::preview(&cfg, &args.preview).with_context(|| {
+        let kind = format!("{:?}", cfg.terrain.kind).to_lowercase();
+        format!("rendering terrain `{kind}`")
+    })?;
+    outln!(
         "wrote {} ({}x{} px, {}): x {:.2}..{:.2} m, {} {:.2}..{:.2} m, ground height {:.3}..{:.3} m",
         args.preview.display(),
         info.width,
@@ -36,6 +39,6 @@ pub fn run(args: &TerrainArgs) -> Result<()> {
         info.v_range.1,
         info.z_range.0,
         info.z_range.1
-    );
+    )?;
     Ok(())
 }

@@ -50,6 +50,7 @@
 //! than `terrain.friction`, is resampled on the same terrain; the counts are reported.
 
 use crate::cmd::common::LaunchArgs;
+use crate::cmd::output::{self, outln};
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use optimiser::model::{COL_L_FRONT, COL_L_REAR, col_n, col_t};
@@ -247,9 +248,9 @@ pub fn run(args: &ValidateArgs) -> anyhow::Result<()> {
     let report = validate(&cfg, &opts, &|| bar.inc(1))?;
     bar.finish_and_clear();
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?)?;
     } else {
-        print!("{}", render(&report));
+        output::print(&render(&report))?;
     }
     if !report.passed {
         let r = &cfg.rover;

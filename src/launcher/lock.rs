@@ -20,7 +20,8 @@ use std::path::{Path, PathBuf};
 /// The lock of one run prefix, held until dropped.
 #[derive(Debug)]
 pub struct RunLock {
-    file: File,
+    /// The locked file: closing it (after [`Drop`] removed its path) releases the lock.
+    _locked: File,
     path: PathBuf,
 }
 
@@ -32,7 +33,7 @@ fn lock_dir() -> PathBuf {
 
 /// The lock file of `prefix`. Its name never starts with `iox2_`, so clean-up of a run's
 /// iceoryx2 files never removes it.
-fn lock_path(prefix: &str) -> PathBuf {
+pub fn lock_path(prefix: &str) -> PathBuf {
     lock_dir().join(format!("rover-run-{prefix}.lock"))
 }
 
@@ -88,7 +89,10 @@ impl RunLock {
                 .with_context(|| format!("cannot inspect {}", path.display()))?;
             match std::fs::symlink_metadata(&path) {
                 Ok(now) if now.dev() == held.dev() && now.ino() == held.ino() => {
-                    return Ok(RunLock { file, path });
+                    return Ok(RunLock {
+                        _locked: file,
+                        path,
+                    });
                 }
                 Ok(_) => continue,
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,

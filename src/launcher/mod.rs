@@ -8,10 +8,12 @@
 //! good (aborted), or SIGINT/SIGTERM (interrupted). It then stops everything without losing
 //! the trace's tail, removes the run's shared-memory resources and prints the summary.
 
+mod lock;
 mod summary;
 mod supervisor;
 mod watch;
 
+pub use lock::lock_path;
 pub use summary::{Outcome, RunEvent, Summary, quantiles};
 
 use crate::cmd::common::LaunchArgs;
@@ -72,7 +74,7 @@ pub fn run(c: &LaunchCmd) -> Result<()> {
             quiet: c.quiet,
         },
     )?;
-    print!("{}", summary.render());
+    crate::cmd::output::print(&summary.render())?;
     if let Some(path) = &c.summary_json {
         write_json(path, &summary)?;
     }
@@ -163,6 +165,9 @@ fn cfg_path_ends_in_separator(p: &Path) -> bool {
 pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
     let prefix = cfg.stack.prefix.as_str();
     check_machine(cfg)?;
+    // Held until the run's resources are gone: of two launches with one prefix, one runs.
+    let lock = lock::RunLock::acquire(prefix)?;
+    tracing::debug!("holding {}", lock.path().display());
     if alive_nodes(prefix) > 0 {
         bail!("another run with stack.prefix = \"{prefix}\" is active; choose another prefix");
     }

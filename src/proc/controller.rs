@@ -5,7 +5,9 @@ use super::Ctx;
 use anyhow::Result;
 use controller::Controller;
 use rover_runtime::{Wake, terminating};
-use shm_types::{SENSORS, STATE, Sensors, State, TORQUES, Torques, WHEEL_CMD, WheelCmd};
+use shm_types::{
+    HW_MOTORS, HwMotors, SENSORS, STATE, Sensors, State, TORQUES, Torques, WHEEL_CMD, WheelCmd,
+};
 use std::time::Duration;
 
 pub fn main(ctx: &Ctx) -> Result<()> {
@@ -14,6 +16,8 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     let mut torques_in = ctx.rt.input::<Torques>(&TORQUES)?;
     // Wheel rates for the speed modes' per-wheel loops.
     let mut sensors_in = ctx.rt.input::<Sensors>(&SENSORS)?;
+    // Whether the driver follows the commands, read when the controller chooses (no wake-up).
+    let mut driver_in = ctx.rt.reader::<HwMotors>(&HW_MOTORS, 4)?;
     let out = ctx.rt.output::<WheelCmd>(&WHEEL_CMD)?;
     let mut cmd = WheelCmd::default();
     let dt = ctx.cfg.stack.control_dt();
@@ -30,6 +34,9 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         let tick = s.header.tick;
         while let Some(raw) = sensors_in.take()? {
             ctl.observe_sensors(&raw);
+        }
+        if let Some(m) = driver_in.latest()? {
+            ctl.observe_driver(&m);
         }
         // In lockstep the optimiser's answer for this very tick is worth a bounded wait; in real
         // time the newest one is used and the controller judges its age.

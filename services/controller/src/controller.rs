@@ -5,8 +5,8 @@ use crate::pid::VelocityPid;
 use crate::sync::{SyncParams, VelocitySync};
 use rover_config::{ControllerMode, LaunchConfig};
 use shm_types::{
-    CommandStatus, ContactSource, ControlMode, EstimateStatus, Header, SolveStatus, State, Torques,
-    WHEELS, Wheel, WheelCmd, sensor_valid,
+    CommandStatus, ContactSource, ControlMode, DriverState, EstimateStatus, Header, SolveStatus,
+    State, Torques, WHEELS, Wheel, WheelCmd, sensor_valid,
 };
 
 /// Whether a sample of tick `sample` is fresh at tick `now`: not from the future and less than
@@ -54,6 +54,13 @@ pub struct Controller {
     sync: VelocitySync,
     rates: Option<WheelRates>,
     prev: [f64; WHEELS],
+    accel: f64,
+    /// The ramped speed set-point; `None` while holding (it starts again from the measured
+    /// speed).
+    v_ref: Option<f64>,
+    /// The motor driver's last output seen: (tick, state).
+    driver: Option<(u64, DriverState)>,
+    deadline: u64,
 }
 
 fn finite_or(x: f64, d: f64) -> f64 {
@@ -78,7 +85,48 @@ impl Controller {
             sync: VelocitySync::new(SyncParams::from_config(c)),
             rates: None,
             prev: [0.0; WHEELS],
+            accel: finite_or(c.accel_mps2, 0.0).max(0.0),
+            v_ref: None,
+            driver: None,
+            deadline: cfg.motor_driver.deadline_periods.max(1),
         }
+    }
+
+    /// Gives the controller the motor driver's latest output (`rover/hw/motors`). While the
+    /// driver does not follow its commands (in its safe state, or silent past its deadline),
+    /// the controller's loops do not integrate and its speed set-point starts again from the
+    /// measured speed: a braked rover must not wind the integrators up for when the driver
+    /// arms again. Before the first output it is taken to follow.
+    pub fn observe_driver(&mut self, m: &shm_types::HwMotors) {
+        self.driver = Some((m.header.tick, m.state));
+    }
+
+    /// Whether the driver follows the commands at `tick` (see [`Controller::observe_driver`]).
+    fn driver_follows(&self, tick: u64) -> bool {
+        self.driver
+            .is_none_or(|(t, s)| s == DriverState::Armed && is_fresh(t, tick, self.deadline + 1))
+    }
+
+    /// The speed set-point of this tick (m/s): `speed_mps`, reached from the measured speed
+    /// (m/s, `None`: unknown, taken as 0) at `accel_mps2` when driving starts or resumes, so a
+    /// stopped rover does not meet the full speed error at once. `dt` = 0 (the driver does not
+    /// follow): the set-point stays where it starts.
+    fn reference(&mut self, measured: Option<f64>, dt: f64) -> f64 {
+        let (lo, hi) = (self.vd.min(0.0), self.vd.max(0.0));
+        let v = self.v_ref.unwrap_or_else(|| {
+            measured
+                .filter(|v| v.is_finite())
+                .unwrap_or(0.0)
+                .clamp(lo, hi)
+        });
+        let v = if self.accel > 0.0 || dt == 0.0 {
+            let step = self.accel * dt;
+            v + (self.vd - v).clamp(-step, step)
+        } else {
+            self.vd
+        };
+        self.v_ref = Some(v);
+        v
     }
 
     /// The mode this controller runs.
@@ -129,8 +177,7 @@ impl Controller {
     /// `incarnation`.
     ///
     /// Without what its mode drives on (torque mode: a fresh state the estimator flags
-    /// [`EstimateStatus::Valid`], with a finite speed and a working encoder; speed modes: fresh
-    /// wheel rates) it commands [`CommandStatus::Hold`] with zero torques, and the motor driver
+    /// [`EstimateStatus::Valid`], with a finite speed; speed modes: fresh wheel rates) it commands [`CommandStatus::Hold`] with zero torques, and the motor driver
     /// holds the rover in its safe state; the command's slew then starts again from zero, as
     /// the driver's does.
     pub fn update(
@@ -146,10 +193,13 @@ impl Controller {
         } else {
             self.nominal_dt
         };
+        // The loops integrate only while the driver follows them; the slew limit keeps `dt`.
+        let loop_dt = if self.driver_follows(tick) { dt } else { 0.0 };
+        // The estimator judges its own speed (a sample without encoders is bridged by its
+        // filter; wheels silent for long make it `Initialising`).
         let state_ok = is_fresh(state.header.tick, tick, self.stale_ticks)
             && state.status == EstimateStatus::Valid
-            && state.speed_mps.is_finite()
-            && (0..WHEELS).any(|i| state.valid & sensor_valid::encoder(i) != 0);
+            && state.speed_mps.is_finite();
         *out = blank_cmd();
         out.header = Header {
             tick,
@@ -157,16 +207,12 @@ impl Controller {
             origin_ns: state.header.origin_ns,
             incarnation: state.header.incarnation,
         };
-        out.speed_error_mps = if state_ok {
-            self.vd - state.speed_mps
-        } else {
-            0.0
-        };
+        out.speed_error_mps = 0.0;
         out.wheel_setpoint_rad_s = [self.vd / self.radius; WHEELS];
         let target = match self.mode {
             ControllerMode::Torque => {
                 out.mode = ControlMode::Torque;
-                self.torque_mode(state, state_ok, torques, tick, dt, out)
+                self.torque_mode(state, state_ok, torques, tick, loop_dt, out)
             }
             ControllerMode::Speed | ControllerMode::SpeedSync => {
                 let sync = self.mode == ControllerMode::SpeedSync;
@@ -175,13 +221,17 @@ impl Controller {
                 } else {
                     ControlMode::Speed
                 };
-                self.speed_mode(sync, tick, dt, out)
+                self.speed_mode(sync, tick, loop_dt, out)
             }
         };
         if out.status == CommandStatus::Hold {
             self.prev = [0.0; WHEELS];
+            self.v_ref = None;
             out.torque_nm = self.prev;
             return;
+        }
+        if loop_dt == 0.0 {
+            self.v_ref = None;
         }
         let step = self.slew * dt;
         for w in Wheel::ALL {
@@ -241,9 +291,9 @@ impl Controller {
         // these limits even the average wheel would be saturated.
         let mean_mo = mo.iter().sum::<f64>() / WHEELS as f64;
         let (lo, hi) = (-self.torque_max - mean_mo, self.torque_max - mean_mo);
-        let mc = self
-            .velocity
-            .update(self.vd, Some(state.speed_mps), dt, lo, hi);
+        let vd = self.reference(Some(state.speed_mps), dt);
+        out.speed_error_mps = vd - state.speed_mps;
+        let mc = self.velocity.update(vd, Some(state.speed_mps), dt, lo, hi);
         let mw = if airborne == (1 << WHEELS) - 1 {
             [0.0; WHEELS]
         } else {
@@ -270,9 +320,18 @@ impl Controller {
             out.header.origin_ns = rates.origin_ns;
         }
         out.status = CommandStatus::Normal;
+        let known: Vec<f64> = rates
+            .rate
+            .iter()
+            .flatten()
+            .map(|w| w * self.radius)
+            .collect();
+        let mean = known.iter().sum::<f64>() / known.len().max(1) as f64;
+        let vd = self.reference(Some(mean), dt);
+        out.speed_error_mps = vd - mean;
         let correction = if sync {
             let speeds = rates.rate.map(|r| r.map(|w| w * self.radius));
-            let s = self.sync.update(&speeds, self.vd);
+            let s = self.sync.update(&speeds, vd);
             out.sync_flags = s.flags;
             s.correction_mps
         } else {
@@ -281,7 +340,7 @@ impl Controller {
         let mut target = [0.0; WHEELS];
         for w in Wheel::ALL {
             let i = w.index();
-            let sp = (self.vd + correction[i]) / self.radius;
+            let sp = (vd + correction[i]) / self.radius;
             out.wheel_setpoint_rad_s[i] = sp;
             let t = self.wheels[i].update(sp, rates.rate[i], dt, -self.torque_max, self.torque_max);
             out.correction_nm[i] = t;
@@ -359,6 +418,7 @@ mod tests {
         c.controller.kd = 0.0;
         c.controller.kp = 3.0;
         c.controller.slew_nm_per_s = 1e9;
+        c.controller.accel_mps2 = 0.0;
         let mut ctl = Controller::new(&c);
         let mo = [0.2, 0.1, 0.15, 0.12, 0.18, 0.25];
         let normals = [14.0, 9.5, 11.25, 8.0, 12.5, 17.0];
@@ -382,6 +442,91 @@ mod tests {
         assert_eq!(out.mode, ControlMode::Torque);
         assert_eq!(out.header.tick, 5);
         assert!((out.speed_error_mps - 0.04).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_set_point_ramps_from_the_measured_speed_when_driving_starts_or_resumes() {
+        for mode in [ControllerMode::Torque, ControllerMode::Speed] {
+            let c = cfg(mode);
+            let a = c.controller.accel_mps2;
+            let r = c.rover.wheel_radius();
+            let mut ctl = Controller::new(&c);
+            let mut out = blank_cmd();
+            let drive = |ctl: &mut Controller, k: u64, v: f64, out: &mut WheelCmd| {
+                ctl.set_wheel_rates(k, 0, &[v / r; WHEELS], sensor_valid::ALL);
+                let t = torques(k, [0.0; WHEELS], [10.0; WHEELS]);
+                ctl.update(&state(k, v), Some(&t), k, 0.01, out);
+            };
+            // From standstill the set-point climbs by a·dt per tick.
+            for k in 0..5 {
+                drive(&mut ctl, k, 0.0, &mut out);
+                let want = (a * 0.01 * (k + 1) as f64).min(0.1);
+                assert!((out.speed_error_mps - want).abs() < 1e-12, "{mode:?} {k}");
+            }
+            // Once reached it stays at the desired speed.
+            for k in 5..100 {
+                drive(&mut ctl, k, 0.1, &mut out);
+            }
+            assert!(out.speed_error_mps.abs() < 1e-12, "{mode:?}");
+            // A hold, and the rover stopped: it starts again from the stop, not from 0.1.
+            let held = State {
+                status: EstimateStatus::Initialising,
+                ..state(100, 0.0)
+            };
+            ctl.set_wheel_rates(100, 0, &[0.0; WHEELS], 0);
+            ctl.update(&held, None, 100, 0.01, &mut out);
+            assert_eq!(out.status, CommandStatus::Hold, "{mode:?}");
+            drive(&mut ctl, 101, 0.0, &mut out);
+            assert!(
+                (out.speed_error_mps - a * 0.01).abs() < 1e-12,
+                "{mode:?}: {}",
+                out.speed_error_mps
+            );
+        }
+    }
+
+    #[test]
+    fn a_driver_that_does_not_follow_winds_up_no_integrator() {
+        let mut c = cfg(ControllerMode::Torque);
+        c.controller.accel_mps2 = 0.0;
+        let mut ctl = Controller::new(&c);
+        let mut out = blank_cmd();
+        let motors = |tick, state| shm_types::HwMotors {
+            header: Header {
+                tick,
+                ..Header::default()
+            },
+            state,
+            ..shm_types::HwMotors::default()
+        };
+        let t = |k| torques(k, [0.0; WHEELS], [10.0; WHEELS]);
+        ctl.observe_driver(&motors(0, DriverState::Armed));
+        ctl.update(&state(1, 0.05), Some(&t(1)), 1, 0.01, &mut out);
+        let armed = ctl.velocity_pid().integral();
+        assert!(armed > 0.0);
+        // Braked by the driver (its safe state), or silent: a stopped rover, and no wind-up.
+        ctl.observe_driver(&motors(1, DriverState::SafeBrake));
+        for k in 2..50 {
+            ctl.update(&state(k, 0.0), Some(&t(k)), k, 0.01, &mut out);
+            assert_eq!(out.status, CommandStatus::Normal);
+        }
+        assert_eq!(ctl.velocity_pid().integral(), armed);
+        ctl.observe_driver(&motors(49, DriverState::Armed));
+        for k in 50..60 {
+            ctl.update(&state(k, 0.0), Some(&t(k)), k, 0.01, &mut out);
+        }
+        assert!(
+            ctl.velocity_pid().integral() > armed,
+            "integrates again once followed"
+        );
+        let frozen = ctl.velocity_pid().integral();
+        for k in 60..80 {
+            ctl.update(&state(k, 0.0), Some(&t(k)), k, 0.01, &mut out);
+        }
+        assert!(
+            ctl.velocity_pid().integral() - frozen < 0.1 * (frozen - armed),
+            "a driver silent past its deadline is not followed"
+        );
     }
 
     #[test]
@@ -554,10 +699,6 @@ mod tests {
         for s in [
             state(10, f64::NAN),
             state(3, 0.05), // stale
-            State {
-                valid: sensor_valid::ALL & !0x3f,
-                ..state(10, 0.05)
-            },
             // A restarted estimator whose filters have not converged: its speed reads as
             // plausible, but nothing may drive on it.
             State {

@@ -13,7 +13,8 @@
 //! #     shm_types::State { header: Default::default(), contact_angle_rad: [0.0; 6],
 //! #         contact_source: [shm_types::ContactSource::Nominal; 6], bogie_rad: [0.0; 2],
 //! #         fork_rad: 0.0, roll_rad: 0.0, pitch_rad: 0.0, speed_mps: 0.0,
-//! #         valid: shm_types::sensor_valid::ALL, rejected_wheels: 0 }
+//! #         valid: shm_types::sensor_valid::ALL, rejected_wheels: 0,
+//! #         status: shm_types::EstimateStatus::Valid, reserved: 0 }
 //! # }
 //! let mut ctl = controller::Controller::new(&cfg);
 //! let mut cmd = controller::blank_cmd();
@@ -24,10 +25,13 @@
 //!
 //! Torque mode: `Mc = PID(Vd − Vr)` ([`VelocityPid`]), `Mw_i = (N_i/N_m)·Mc` ([`distribute`],
 //! equation (7)), command `Mo + Mw` saturated at `rover.torque_max_nm` and slew-limited at
-//! `controller.slew_nm_per_s`. Without a fresh, usable optimiser sample (older than
-//! `controller.stale_ticks`, or `Degenerate`/`BadInput`): `Mo = 0`, Mc split equally, status
-//! `Degraded`. Without a valid state: no correction, status `NoState`. A wheel whose tactile
-//! array reads nothing ([`airborne_wheels`]) gets no torque; its share of Mc goes to the others.
+//! `controller.slew_nm_per_s`. Vd ramps from the measured speed at `controller.accel_mps2`
+//! whenever driving starts or resumes after a hold, in every mode. Without a fresh, usable
+//! optimiser sample (older than `controller.stale_ticks`, or `Degenerate`/`BadInput`):
+//! `Mo = 0`, Mc split equally, status `Degraded`. Without a valid, fresh state (the
+//! estimator's `Initialising` included): zero torque, status `Hold`, and the motor driver
+//! holds the rover in its safe state. A wheel whose tactile array reads nothing
+//! ([`airborne_wheels`]) gets no torque; its share of Mc goes to the others.
 //!
 //! Freshness everywhere ([`is_fresh`]): a sample of tick t is fresh at tick now when
 //! `t ≤ now` and `now − t < max_age`.

@@ -12,7 +12,9 @@
 //!
 //! The window starts again on a new input incarnation (the sensor process restarted), a tick
 //! that does not advance, or a gap of more than [`GAP_TICKS`] ticks (the estimator or its input
-//! stopped for a while): what the filters hold is then from another moment.
+//! stopped for a while): what the filters hold is then from another moment. A valid estimate
+//! also lapses when the wheels give no speed for more than [`LOST_ODOMETRY_TICKS`] samples in
+//! a row; single samples without one (a repeated encoder reading in real time) do not matter.
 
 use crate::attitude::{G, accel_attitude};
 use shm_types::EstimateStatus;
@@ -29,6 +31,9 @@ pub const STEADY_DIRECTION_RAD: f64 = 0.0175;
 pub const STEADY_SPEED_SPREAD_MPS: f64 = 0.01;
 /// A jump of more than this many ticks between two inputs starts the window again.
 pub const GAP_TICKS: u64 = 10;
+/// A valid estimate whose wheels have agreed on no speed for more than this many consecutive
+/// samples is dead-reckoning on the accelerometer alone: it is no longer valid.
+pub const LOST_ODOMETRY_TICKS: u32 = 20;
 
 /// What one sample offers the readiness check.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,6 +70,7 @@ pub struct Readiness {
     status: EstimateStatus,
     last: Option<(u64, u64)>,
     count: u32,
+    without_odometry: u32,
     force_sum: [f64; 3],
     speed_range: (f64, f64),
 }
@@ -81,6 +87,7 @@ impl Readiness {
             status: EstimateStatus::Initialising,
             last: None,
             count: 0,
+            without_odometry: 0,
             force_sum: [0.0; 3],
             speed_range: (f64::INFINITY, f64::NEG_INFINITY),
         }
@@ -103,7 +110,8 @@ impl Readiness {
         if (mag - G).abs() > STEADY_GRAVITY_TOL * G {
             return false;
         }
-        if s.gyro.is_none_or(|w| !(norm(w) <= STEADY_GYRO_RAD_S)) {
+        // A non-finite rate is not steady either.
+        if !s.gyro.is_some_and(|w| norm(w) <= STEADY_GYRO_RAD_S) {
             return false;
         }
         if self.count == 0 {
@@ -130,11 +138,20 @@ impl Readiness {
             self.status = EstimateStatus::Initialising;
             self.restart_window();
         }
-        if self.status == EstimateStatus::Valid {
-            return None;
-        }
         let accel = s.accel.filter(|f| f.iter().all(|x| x.is_finite()));
         let odometry = s.odometry.filter(|v| v.is_finite());
+        self.without_odometry = if odometry.is_some() {
+            0
+        } else {
+            self.without_odometry.saturating_add(1)
+        };
+        if self.status == EstimateStatus::Valid {
+            if self.without_odometry > LOST_ODOMETRY_TICKS {
+                self.status = EstimateStatus::Initialising;
+                self.restart_window();
+            }
+            return None;
+        }
         let (Some(f), Some(v)) = (accel, odometry) else {
             self.restart_window();
             return None;
@@ -146,8 +163,8 @@ impl Readiness {
             }
         }
         self.count += 1;
-        for k in 0..3 {
-            self.force_sum[k] += f[k];
+        for (sum, x) in self.force_sum.iter_mut().zip(f) {
+            *sum += x;
         }
         self.speed_range = (self.speed_range.0.min(v), self.speed_range.1.max(v));
         if self.count < self.needed {
@@ -260,6 +277,34 @@ mod tests {
         }
         r.update(&at_rest(2 + GAP_TICKS, 0.0));
         assert_eq!(r.status(), EstimateStatus::Valid);
+    }
+
+    #[test]
+    fn a_valid_estimate_lapses_only_when_the_wheels_stay_silent() {
+        let mut r = Readiness::new(3);
+        for k in 0..3 {
+            r.update(&at_rest(k, 0.0));
+        }
+        let silent = |k| Sample {
+            odometry: None,
+            ..at_rest(k, 0.0)
+        };
+        // A few samples without odometry now and then: still valid.
+        for k in 3..100 {
+            let s = if k % 4 == 0 {
+                silent(k)
+            } else {
+                at_rest(k, 0.0)
+            };
+            r.update(&s);
+            assert_eq!(r.status(), EstimateStatus::Valid, "tick {k}");
+        }
+        for k in 100..100 + u64::from(LOST_ODOMETRY_TICKS) {
+            r.update(&silent(k));
+            assert_eq!(r.status(), EstimateStatus::Valid, "tick {k}");
+        }
+        r.update(&silent(100 + u64::from(LOST_ODOMETRY_TICKS)));
+        assert_eq!(r.status(), EstimateStatus::Initialising);
     }
 
     #[test]

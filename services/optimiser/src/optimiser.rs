@@ -513,6 +513,8 @@ mod tests {
             speed_mps: 0.1,
             valid: shm_types::sensor_valid::ALL,
             rejected_wheels: 0,
+            status: shm_types::EstimateStatus::Valid,
+            reserved: 0,
         };
         let t = opt.solve_sample(header, &state);
         assert_eq!(t.header.tick, 7);

@@ -65,11 +65,11 @@ impl Runtime {
     /// Creates this process's node in the run named by `prefix`. Dead nodes of earlier
     /// incarnations are cleaned up by iceoryx2 as services are opened.
     pub fn new(prefix: &str, name: &str) -> Result<Self, RuntimeError> {
-        let config = iceoryx_config(prefix);
         let err = |m: String| RuntimeError::Node {
             node: name.to_string(),
             message: m,
         };
+        let config = iceoryx_config(prefix).map_err(err)?;
         let node_name = NodeName::new(name).map_err(|e| err(format!("{e:?}")))?;
         let node = NodeBuilder::new()
             .name(&node_name)
@@ -77,6 +77,9 @@ impl Runtime {
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<StackService>()
             .map_err(|e| err(format!("{e:?}")))?;
+        // Creating the node opens (the run's first node creates) the prefix's global management
+        // segment, which iceoryx2 makes world-writable: every node makes it owner-only again.
+        crate::resources::restrict_permissions(prefix).map_err(|e| err(e.to_string()))?;
         Ok(Self {
             node,
             prefix: prefix.to_string(),

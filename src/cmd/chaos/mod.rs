@@ -1,0 +1,217 @@
+//! `rover chaos`: a seeded fault campaign against whole stacks, with the safety invariants
+//! checked from each run's trace and summary.
+//!
+//! It runs `--runs` stacks (alternately lockstep and real time) of the launch description and
+//! injects `--faults` faults in all into them by PID: SIGKILL, SIGSTOP for a while then SIGCONT,
+//! and SIGKILL of two processes at once, going round the sensor, estimator, optimiser,
+//! controller, motor driver and recorder ([`plan`]). Then, per run ([`check`]):
+//! - the driver is never armed past its deadline, and safe within `deadline_periods` of the
+//!   last fresh command;
+//! - the rover never rolls back more than 5 mm, nor goes faster than 1.5× the set speed;
+//! - a killed process's successor publishes within 500 ms of the kill;
+//! - the trace reads to its end and lacks nothing of the simulator's ticks outside the
+//!   recorder's own outages;
+//! - the run finishes, and leaves no process, shared memory or lock behind.
+//!
+//! Each process's restart budget is raised to twice the run's faults, so that the budget (which
+//! has a test of its own) never ends a campaign's run.
+
+mod check;
+mod inject;
+mod plan;
+
+use crate::cmd::common::LaunchArgs;
+use anyhow::{Context, Result, bail};
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// `rover chaos [FILE] --runs N --faults K --seed S [--set k=v]... [--summary-json OUT]`
+#[derive(clap::Args, Debug)]
+pub struct ChaosArgs {
+    #[command(flatten)]
+    launch: LaunchArgs,
+    /// Stacks to run, alternately lockstep and real time.
+    #[arg(long, default_value_t = 2)]
+    runs: usize,
+    /// Faults to inject in all, shared out over the runs.
+    #[arg(long, default_value_t = 12)]
+    faults: usize,
+    /// Seed of the fault plan (and, plus the run's index, of each run's sensor noise).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Every stop lasts this long (s); random within 0.1–2.5 s otherwise.
+    #[arg(long, value_name = "SECONDS")]
+    stop_s: Option<f64>,
+    /// Directory for each run's trace, summary and logs (default: runs/chaos).
+    #[arg(long, value_name = "DIR", default_value = "runs/chaos")]
+    out: PathBuf,
+    /// Also write the campaign's results as JSON to this file.
+    #[arg(long, value_name = "PATH")]
+    summary_json: Option<PathBuf>,
+}
+
+/// One run's line of the results.
+#[derive(Debug, Serialize)]
+struct RunReport {
+    run: usize,
+    mode: String,
+    dir: String,
+    faults: Vec<String>,
+    wall_s: f64,
+    #[serde(flatten)]
+    figures: check::Figures,
+}
+
+/// The campaign's results: what `--summary-json` writes.
+#[derive(Debug, Serialize)]
+struct Campaign {
+    runs: usize,
+    faults: usize,
+    restarts: u64,
+    violations: Vec<check::Violation>,
+    max_time_to_safe_periods: u64,
+    max_restart_ms: f64,
+    max_backward_m: f64,
+    max_speed_mps: f64,
+    ticks_lost: u64,
+    seed: u64,
+    by_run: Vec<RunReport>,
+}
+
+/// Entry point of `rover chaos`: exits non-zero on any violation.
+pub fn run(args: &ChaosArgs) -> Result<()> {
+    if args.runs == 0 {
+        bail!("--runs must be at least 1");
+    }
+    if let Some(s) = args.stop_s
+        && !(s.is_finite() && s > 0.0 && s <= 60.0)
+    {
+        bail!("--stop-s must be in (0, 60] seconds, got {s}");
+    }
+    let cfg = args.launch.load()?;
+    let stop = args.stop_s.map(Duration::from_secs_f64);
+    let plans = plan::plan(args.runs, args.faults, args.seed, stop);
+    let mut launch: Vec<String> = args
+        .launch
+        .path()
+        .map(|p| vec![p.display().to_string()])
+        .unwrap_or_default();
+    for s in &args.launch.set {
+        launch.push("--set".into());
+        launch.push(s.clone());
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let out = std::fs::canonicalize(&args.out)?;
+    let mut campaign = Campaign {
+        runs: args.runs,
+        faults: 0,
+        restarts: 0,
+        violations: Vec::new(),
+        max_time_to_safe_periods: 0,
+        max_restart_ms: 0.0,
+        max_backward_m: 0.0,
+        max_speed_mps: 0.0,
+        ticks_lost: 0,
+        seed: args.seed,
+        by_run: Vec::new(),
+    };
+    crate::cmd::output::print(&format!(
+        "{:>3}  {:<8}  {:>6}  {:>8}  {:>11}  {:>10}  {:>10}  {:>9}  {:>6}  {:>10}  {}\n",
+        "run",
+        "mode",
+        "faults",
+        "restarts",
+        "outcome",
+        "backward",
+        "top speed",
+        "restart",
+        "safe",
+        "ticks lost",
+        "violations"
+    ))?;
+    for (i, plan) in plans.iter().enumerate() {
+        let dir = out.join(format!("run{i}"));
+        let sets = inject::overrides(plan, i, args.seed, &dir);
+        tracing::info!(
+            "run {i}: {} faults, {:?}, in {}",
+            plan.faults.len(),
+            plan.mode,
+            dir.display()
+        );
+        let result = inject::run_one(&launch, &sets, plan, &dir)?;
+        let mut c = cfg.clone();
+        c.stack.mode = plan.mode;
+        let (figures, violations) = check::check(
+            i,
+            &result,
+            c.motor_driver.deadline_periods,
+            c.controller.speed_mps,
+        );
+        crate::cmd::output::print(&format!(
+            "{i:>3}  {:<8}  {:>6}  {:>8}  {:>11}  {:>8.2} mm  {:>6.3} m/s  {:>6.0} ms  {:>6}  {:>10}  {}\n",
+            format!("{:?}", plan.mode).to_lowercase(),
+            result.injected.len(),
+            figures.restarts,
+            figures.outcome,
+            figures.max_backward_m * 1000.0,
+            figures.max_speed_mps,
+            figures.max_restart_ms,
+            figures.max_time_to_safe_periods,
+            figures.ticks_lost,
+            violations.len()
+        ))?;
+        for v in &violations {
+            crate::cmd::output::print(&format!(
+                "       {} (fault {}, tick {}): {}\n",
+                v.invariant,
+                v.fault.map_or("-".into(), |f| f.to_string()),
+                v.tick.map_or("-".into(), |t| t.to_string()),
+                v.detail
+            ))?;
+        }
+        campaign.faults += result.injected.len();
+        campaign.restarts += figures.restarts;
+        campaign.max_time_to_safe_periods = campaign
+            .max_time_to_safe_periods
+            .max(figures.max_time_to_safe_periods);
+        campaign.max_restart_ms = campaign.max_restart_ms.max(figures.max_restart_ms);
+        campaign.max_backward_m = campaign.max_backward_m.max(figures.max_backward_m);
+        campaign.max_speed_mps = campaign.max_speed_mps.max(figures.max_speed_mps);
+        campaign.ticks_lost += figures.ticks_lost;
+        campaign.violations.extend(violations);
+        campaign.by_run.push(RunReport {
+            run: i,
+            mode: format!("{:?}", plan.mode).to_lowercase(),
+            dir: dir.display().to_string(),
+            faults: result.injected.iter().map(check::describe).collect(),
+            wall_s: result.wall_s,
+            figures,
+        });
+    }
+    crate::cmd::output::print(&format!(
+        "{} runs, {} faults, {} restarts: {} violations; safe within {} periods, successors \
+         within {:.0} ms, rolled back at most {:.2} mm, at most {:.3} m/s, {} ticks lost\n",
+        campaign.runs,
+        campaign.faults,
+        campaign.restarts,
+        campaign.violations.len(),
+        campaign.max_time_to_safe_periods,
+        campaign.max_restart_ms,
+        campaign.max_backward_m * 1000.0,
+        campaign.max_speed_mps,
+        campaign.ticks_lost
+    ))?;
+    if let Some(p) = &args.summary_json {
+        crate::launcher::write_json(p, &campaign)?;
+    }
+    if !campaign.violations.is_empty() {
+        bail!(
+            "{} violations (traces and logs in {})",
+            campaign.violations.len(),
+            out.display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,160 @@
+//! The seeded fault plan of a campaign: which runs, in which time mode, and which faults hit
+//! which processes, in order.
+//!
+//! Faults go round the six processes that may fail without ending the run (the simulator's death
+//! ends it), in a new seeded order each round, and their kind cycles by round: a kill, a stop
+//! for a while, a kill of two processes at once. So `k` faults of one run reach every process
+//! ⌈k/6⌉ or ⌊k/6⌋ times, and 18 faults give each process each kind once.
+
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rover_config::TimeMode;
+use std::time::Duration;
+
+/// The processes faults are injected into.
+pub const TARGETS: [&str; 6] = [
+    "sensor",
+    "estimator",
+    "optimiser",
+    "controller",
+    "motor-driver",
+    "recorder",
+];
+
+/// Shortest and longest random stop.
+const STOP_RANGE_S: (f64, f64) = (0.1, 2.5);
+
+/// One fault.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Kind {
+    /// SIGKILL.
+    Kill,
+    /// SIGSTOP, then SIGCONT after this long (the launcher kills a process stopped for longer
+    /// than its `hang_timeout_ms`).
+    Stop(Duration),
+    /// SIGKILL of two processes at once.
+    KillPair,
+}
+
+impl Kind {
+    /// Its name in tables and JSON.
+    pub fn name(&self) -> String {
+        match self {
+            Self::Kill => "kill".into(),
+            Self::Stop(d) => format!("stop {:.2} s", d.as_secs_f64()),
+            Self::KillPair => "kill pair".into(),
+        }
+    }
+}
+
+/// One fault of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fault {
+    /// What is done.
+    pub kind: Kind,
+    /// To which processes (two for [`Kind::KillPair`]).
+    pub targets: Vec<&'static str>,
+}
+
+/// One run of a campaign.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunPlan {
+    /// Lockstep or real time.
+    pub mode: TimeMode,
+    /// Its faults, in order.
+    pub faults: Vec<Fault>,
+}
+
+/// The plan of `runs` runs sharing `faults` faults (the first runs take one more when they do
+/// not divide), alternating lockstep and real time, seeded by `seed`; `stop` fixes the
+/// duration of every stop (random within 0.1–2.5 s otherwise).
+pub fn plan(runs: usize, faults: usize, seed: u64, stop: Option<Duration>) -> Vec<RunPlan> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..runs)
+        .map(|r| {
+            let n = faults / runs + usize::from(r < faults % runs);
+            let mut list = Vec::with_capacity(n);
+            let mut order = TARGETS;
+            for i in 0..n {
+                let round = i / TARGETS.len();
+                if i % TARGETS.len() == 0 {
+                    order.shuffle(&mut rng);
+                }
+                let target = order[i % TARGETS.len()];
+                let kind = match round % 3 {
+                    0 => Kind::Kill,
+                    1 => Kind::Stop(stop.unwrap_or_else(|| {
+                        Duration::from_secs_f64(rng.random_range(STOP_RANGE_S.0..STOP_RANGE_S.1))
+                    })),
+                    _ => Kind::KillPair,
+                };
+                let mut targets = vec![target];
+                if kind == Kind::KillPair {
+                    let others: Vec<_> = TARGETS.iter().filter(|t| **t != target).collect();
+                    targets.push(others[rng.random_range(0..others.len())]);
+                }
+                list.push(Fault { kind, targets });
+            }
+            RunPlan {
+                mode: if r % 2 == 0 {
+                    TimeMode::Lockstep
+                } else {
+                    TimeMode::Realtime
+                },
+                faults: list,
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn faults_are_shared_out_alternate_modes_and_reach_every_process() {
+        let p = plan(3, 40, 1, None);
+        assert_eq!(
+            p.iter().map(|r| r.faults.len()).collect::<Vec<_>>(),
+            [14, 13, 13]
+        );
+        assert_eq!(p[0].mode, TimeMode::Lockstep);
+        assert_eq!(p[1].mode, TimeMode::Realtime);
+        for run in &p {
+            for t in TARGETS {
+                assert!(
+                    run.faults.iter().any(|f| f.targets.contains(&t)),
+                    "{t} never hit"
+                );
+            }
+        }
+        let pairs: Vec<_> = p[0]
+            .faults
+            .iter()
+            .filter(|f| f.kind == Kind::KillPair)
+            .collect();
+        assert!(!pairs.is_empty());
+        assert!(
+            pairs
+                .iter()
+                .all(|f| f.targets.len() == 2 && f.targets[0] != f.targets[1])
+        );
+    }
+
+    #[test]
+    fn eighteen_faults_give_each_process_each_kind_and_a_seed_gives_one_plan() {
+        let p = plan(1, 18, 7, Some(Duration::from_secs(2)));
+        for t in TARGETS {
+            let kinds: Vec<_> = p[0]
+                .faults
+                .iter()
+                .filter(|f| f.targets[0] == t)
+                .map(|f| f.kind.name())
+                .collect();
+            assert_eq!(kinds, ["kill", "stop 2.00 s", "kill pair"], "{t}");
+        }
+        assert_eq!(plan(2, 30, 5, None), plan(2, 30, 5, None));
+        assert_ne!(plan(2, 30, 5, None), plan(2, 30, 6, None));
+    }
+}
