@@ -507,3 +507,62 @@ fn commands_survive_a_closed_stdout() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_trace_path_that_is_a_directory_is_refused_at_once() {
+    let dir = std::env::temp_dir().join(format!("rover-bad-{}-tracedir", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let start = std::time::Instant::now();
+    let out = rover()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["launch", "launch.toml", "--quiet"])
+        .arg("--set")
+        .arg(format!("recorder.path=\"{}\"", dir.display()))
+        .arg("--set")
+        .arg(format!("stack.prefix=tracedir{}", std::process::id()))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("recorder.path") && err.contains("is a directory"),
+        "{err}"
+    );
+    // Before anything started: not the 20 s start-up timeout of a recorder that cannot open it.
+    assert!(
+        start.elapsed() < std::time::Duration::from_secs(10),
+        "{:?}",
+        start.elapsed()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn of_two_launches_with_one_prefix_started_together_exactly_one_runs() {
+    let mut a = common::Run::new("twin");
+    let b = common::Run::new("twin_b");
+    // Both on the first run's prefix, each with its own directory and trace.
+    let prefix = format!("stack.prefix={}", a.prefix);
+    let sets = [prefix.as_str(), "stack.distance_m=0.2"];
+    let mut cb = b.command(&sets);
+    a.spawn(&sets);
+    let second = cb.spawn().expect("second launch");
+    let (ok_a, _, err_a) = a.wait(common::LIMIT);
+    let out_b = second.wait_with_output().unwrap();
+    let err_b = String::from_utf8_lossy(&out_b.stderr);
+    let ran = [ok_a, out_b.status.success()];
+    assert_eq!(
+        ran.iter().filter(|r| **r).count(),
+        1,
+        "both or neither ran:\n{err_a}\n{err_b}"
+    );
+    let loser = if ok_a { err_b.to_string() } else { err_a };
+    assert!(
+        loser.contains(&a.prefix) && loser.contains("another run"),
+        "{loser}"
+    );
+    common::assert_clean(&a);
+    let lock = std::path::Path::new("/tmp/iceoryx2").join(format!("rover-run-{}.lock", a.prefix));
+    assert!(!lock.exists(), "the lock file was left behind");
+    drop(b);
+}

@@ -345,3 +345,90 @@ fn a_recorder_killed_for_good_leaves_a_trace_that_reads_to_its_end() {
     assert!(ticks.len() > 100, "{} ticks", ticks.len());
     assert_clean(&run);
 }
+
+#[test]
+fn a_comparison_whose_runs_leave_the_terrain_is_invalid_and_says_why() {
+    let dir = std::env::temp_dir().join(format!("rover-cmp-fell-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("short.csv");
+    std::fs::write(&file, "x,z\n-0.6,0\n0.8,0\n").unwrap();
+    let prefix = format!("cmpfell{}", std::process::id());
+    let out = common::rover()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "compare",
+            "launch.toml",
+            "--modes",
+            "torque,speed",
+            "--summary-json",
+        ])
+        .arg(dir.join("cmp.json"))
+        .args(["--set", "terrain.kind=profile"])
+        .arg("--set")
+        .arg(format!("terrain.file=\"{}\"", file.display()))
+        .args(["--set", "stack.distance_m=2.0"])
+        .arg("--set")
+        .arg(format!("stack.prefix={prefix}"))
+        .arg("--set")
+        .arg(format!(
+            "recorder.path=\"{}\"",
+            dir.join("cmp.mcap").display()
+        ))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(!out.status.success(), "{text}");
+    assert!(
+        text.contains("fell_off") && text.contains("NOT valid"),
+        "{text}"
+    );
+    let c: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("cmp.json")).unwrap()).unwrap();
+    assert_eq!(c["valid"], false);
+    assert_eq!(c["modes"]["torque"]["outcome"], "fell_off");
+    assert!(
+        c["invalid_because"][0]
+            .as_str()
+            .is_some_and(|w| w.contains("did not finish")),
+        "{c}"
+    );
+    for mode in ["torque", "speed"] {
+        assert!(rover_runtime::run_files(&format!("{prefix}_{mode}")).is_empty());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn missed_deadlines_and_safe_state_entries_add_up_over_driver_incarnations() {
+    // The controller's outage makes the first driver miss deadlines and go safe; then that
+    // driver dies. The summary counts both incarnations, not only the last.
+    let mut run = Run::new("counts");
+    run.spawn(&["stack.distance_m=1.5", FAST_TIMEOUT]);
+    let start = Instant::now();
+    kill_at(&run, &["controller"], 300, start);
+    kill_at(&run, &["motor-driver"], 700, start);
+    let (ok, out, err) = run.wait(LIMIT);
+    assert!(ok, "{out}\n{err}");
+    let s = run.summary();
+    let t = trace(&run);
+    let mut per: std::collections::BTreeMap<u64, (u64, u64)> = Default::default();
+    for m in t.messages("rover/hw/motors") {
+        let v = &m.value;
+        let e = per
+            .entry(v["header"]["incarnation"].as_u64().unwrap())
+            .or_default();
+        e.0 = e.0.max(v["missed_deadlines"].as_u64().unwrap());
+        e.1 = e.1.max(v["safe_entries"].as_u64().unwrap());
+    }
+    assert_eq!(per.len(), 2, "{per:?}");
+    let first = *per.values().next().unwrap();
+    assert!(
+        first.0 > 0 && first.1 > 0,
+        "the first driver missed nothing: {per:?}"
+    );
+    let missed: u64 = per.values().map(|c| c.0).sum();
+    let entries: u64 = per.values().map(|c| c.1).sum();
+    assert_eq!(s["missed_deadlines"].as_u64(), Some(missed), "{s}");
+    assert_eq!(s["safe_state_entries"].as_u64(), Some(entries), "{s}");
+    assert_clean(&run);
+}

@@ -3,7 +3,8 @@
 //! Each mode runs as its own stack with its own service prefix and trace, two at a time on this
 //! two-core machine. The table gives total slip S (eq. 9), slip per wheel, distance, final
 //! positions and how far apart they ended (the paper counts a run as valid only within 0.1 m),
-//! torque and energy, and the reduction of S by torque control.
+//! torque and energy, and the reduction of S by torque control. A mode whose run did not
+//! finish (its outcome is in the table) makes the comparison invalid and the command fail.
 
 use crate::cmd::common::LaunchArgs;
 use crate::launcher::{self, Options, Summary};
@@ -39,8 +40,11 @@ pub struct Comparison {
     pub final_distance_apart_m: BTreeMap<String, f64>,
     /// Reduction of S by torque control against each other mode (%), positive = less slip.
     pub slip_reduction_pct: BTreeMap<String, f64>,
-    /// Whether every pair ended within 0.1 m (the paper's validity rule).
+    /// Whether the comparison is valid: every mode finished, and every pair ended within
+    /// 0.1 m (the paper's rule).
     pub valid: bool,
+    /// Why it is not valid (empty when it is).
+    pub invalid_because: Vec<String>,
 }
 
 fn parse_mode(s: &str) -> Result<ControllerMode> {
@@ -105,9 +109,10 @@ pub fn compare(base: &LaunchConfig, modes: &[ControllerMode], jobs: usize) -> Re
     for (mode, r) in modes.iter().zip(results) {
         let s = r.expect("every mode ran")?;
         if !s.finished() {
-            bail!(
-                "the {} run did not finish: {}",
+            tracing::warn!(
+                "the {} run did not finish ({}): {}",
                 mode.as_str(),
+                s.outcome.as_str(),
                 s.outcome_reason
             );
         }
@@ -138,12 +143,29 @@ fn tabulate(modes: BTreeMap<String, Summary>) -> Comparison {
             }
         }
     }
-    let valid = apart.values().all(|d| *d < 0.1);
+    let mut invalid_because: Vec<String> = modes
+        .iter()
+        .filter(|(_, s)| !s.finished())
+        .map(|(name, s)| {
+            format!(
+                "{name} did not finish: {} ({})",
+                s.outcome.as_str(),
+                s.outcome_reason
+            )
+        })
+        .collect();
+    invalid_because.extend(
+        apart
+            .iter()
+            .filter(|(_, d)| **d >= 0.1)
+            .map(|(pair, d)| format!("final positions {pair} {d:.3} m apart (more than 0.1 m)")),
+    );
     Comparison {
         modes,
         final_distance_apart_m: apart,
         slip_reduction_pct: reduction,
-        valid,
+        valid: invalid_because.is_empty(),
+        invalid_because,
     }
 }
 
@@ -163,6 +185,7 @@ pub fn render(c: &Comparison) -> String {
         s.push_str(&format!("{n:>14}"));
     }
     s.push('\n');
+    row(&mut s, "outcome", &|m| m.outcome.as_str().to_string());
     row(&mut s, "total slip S (m)", &|m| {
         format!("{:.4}", m.total_slip_m)
     });
@@ -194,11 +217,13 @@ pub fn render(c: &Comparison) -> String {
     for (k, v) in &c.slip_reduction_pct {
         s.push_str(&format!("slip reduction by torque control {k}: {v:.1} %\n"));
     }
-    s.push_str(if c.valid {
-        "valid: all final positions within 0.1 m\n"
+    if c.valid {
+        s.push_str("valid: every mode finished, all final positions within 0.1 m\n");
     } else {
-        "NOT valid by the paper's rule: final positions more than 0.1 m apart\n"
-    });
+        for why in &c.invalid_because {
+            s.push_str(&format!("NOT valid: {why}\n"));
+        }
+    }
     s
 }
 
@@ -219,6 +244,18 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     crate::cmd::output::print(&render(&c))?;
     if let Some(p) = &args.summary_json {
         launcher::write_json(p, &c)?;
+    }
+    let unfinished: Vec<&str> = c
+        .modes
+        .iter()
+        .filter(|(_, s)| !s.finished())
+        .map(|(name, _)| name.as_str())
+        .collect();
+    if !unfinished.is_empty() {
+        bail!(
+            "no comparison: {} did not finish (see the table)",
+            unfinished.join(", ")
+        );
     }
     Ok(())
 }

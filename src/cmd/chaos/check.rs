@@ -27,8 +27,9 @@ pub struct Violation {
     pub fault: Option<usize>,
     /// The simulator's tick where it shows, if it has one.
     pub tick: Option<u64>,
-    /// Which invariant: `safe_state`, `backward`, `speed`, `restart`, `trace`, `outcome`,
-    /// `left_behind`, `campaign`.
+    /// Which invariant: `safe_state`, `backward`, `speed`, `restart`, `trace`, `outcome`
+    /// (every run ends `interrupted` by the injector, or it ended otherwise), `left_behind`,
+    /// `campaign`.
     pub invariant: String,
     /// What was seen.
     pub detail: String,
@@ -78,11 +79,12 @@ pub fn check(run: usize, r: &RunResult, deadline: u64, speed: f64) -> (Figures, 
     for p in &r.problems {
         flag(None, None, "campaign", p.clone());
     }
+    // The injector interrupts every run once its faults are over.
     match &r.summary {
         Some(s) => {
             f.outcome = s["outcome"].as_str().unwrap_or("?").to_string();
             f.restarts = s["restarts"].as_u64().unwrap_or(0);
-            if f.outcome != "finished" || !r.exit_ok {
+            if f.outcome != "interrupted" || r.exit_ok {
                 let why = s["outcome_reason"].as_str().unwrap_or("");
                 flag(None, None, "outcome", format!("{}: {why}", f.outcome));
             }
@@ -104,6 +106,18 @@ pub fn check(run: usize, r: &RunResult, deadline: u64, speed: f64) -> (Figures, 
         flag(None, None, "trace", format!("damaged: {d}"));
     } else if !trace.complete {
         flag(None, None, "trace", "no summary or footer".into());
+    }
+    // Interrupted, the trace goes on to the run's last tick on the simulator's topics.
+    let last = trace.ticks(shm_types::SIM_TRUTH.name).last().copied();
+    if let (Some(seen), last) = (r.last_tick, last)
+        && last.is_none_or(|l| l < seen)
+    {
+        flag(
+            None,
+            Some(seen),
+            "trace",
+            format!("the trace ends at tick {last:?}, the run went on to {seen}"),
+        );
     }
 
     let armed = invariants::armed_without_fresh_command(&trace, deadline);

@@ -4,7 +4,10 @@
 //! Faults are spaced by the distance the rover has driven, not by time: distance grows only
 //! while the stack is healthy and driving, so every fault meets a recovered stack, in lockstep
 //! (twenty times real time) as in real time. Before each fault the injector also waits until
-//! every process of the run is alive and the motor driver is armed.
+//! every process of the run is alive and the motor driver is armed. Once the last fault is over
+//! and the rover has driven on, the injector ends the run as a user's Ctrl-C would (SIGINT to
+//! the launcher): a run's own end would come at a distance no plan can foresee, since the rover
+//! drives on at full speed while the recorder or the optimiser is stopped.
 
 use super::plan::{Fault, Kind, RunPlan};
 use anyhow::{Context, Result, bail};
@@ -47,8 +50,10 @@ pub struct RunResult {
     pub injected: Vec<Injected>,
     /// Its summary JSON (none if the launcher wrote none).
     pub summary: Option<Value>,
-    /// Whether `rover launch` exited 0.
+    /// Whether `rover launch` exited 0 (it does not once interrupted).
     pub exit_ok: bool,
+    /// The simulator's last tick the injector saw before it interrupted the run.
+    pub last_tick: Option<u64>,
     /// What went wrong on the injector's side (the stack not recovering, the run not ending).
     pub problems: Vec<String>,
     /// Wall time of the run (s).
@@ -58,7 +63,6 @@ pub struct RunResult {
 /// The `--set` overrides a campaign adds to the user's for run `index` of `plan`.
 pub fn overrides(plan: &RunPlan, index: usize, seed: u64, dir: &Path) -> Vec<String> {
     let n = plan.faults.len();
-    let distance = (n + 1) as f64 * SPACING_M;
     let mode = match plan.mode {
         rover_config::TimeMode::Lockstep => "lockstep",
         rover_config::TimeMode::Realtime => "realtime",
@@ -70,13 +74,9 @@ pub fn overrides(plan: &RunPlan, index: usize, seed: u64, dir: &Path) -> Vec<Str
             std::process::id()
         ),
         format!("stack.seed={}", seed.wrapping_add(index as u64)),
-        format!("stack.distance_m={distance}"),
-        // Time to drive the distance three times over, and five seconds for each fault: a
-        // run that has not finished by then ends in `time_limit`, a violation.
-        format!(
-            "stack.duration_s={}",
-            30.0 * distance + 5.0 * n as f64 + 10.0
-        ),
+        // The injector ends the run; these only bound one that goes wrong (`time_limit`).
+        "stack.distance_m=0".to_string(),
+        format!("stack.duration_s={}", 60.0 * n as f64 + 120.0),
         format!("recorder.path=\"{}\"", dir.join("trace.mcap").display()),
     ];
     // The restart budget must not end a run the campaign keeps killing processes of.
@@ -250,8 +250,27 @@ pub fn run_one(
         }
         injected.push(inject(&mut stack, fault)?);
     }
+    // Drive on once more, then end the run as Ctrl-C would.
+    let end_at = (plan.faults.len() as f64 + 0.5) * SPACING_M;
+    let waiting = Instant::now();
+    while problems.is_empty() && !stack.exited() {
+        stack.look()?;
+        if stack.truth.is_some_and(|t| t.distance_m >= end_at) && stack.healthy() {
+            break;
+        }
+        if waiting.elapsed() > RECOVERY {
+            problems.push(format!(
+                "the stack was not healthy within {} s after the last fault",
+                RECOVERY.as_secs()
+            ));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let last_tick = stack.truth.map(|t| t.header.tick);
     // Leave the run's resources to the launcher's clean-up.
     stack.rt = None;
+    // SAFETY: the launcher this process started.
+    unsafe { libc::kill(stack.child.id() as i32, libc::SIGINT) };
     let limit = started + Duration::from_secs(600 + 20 * plan.faults.len() as u64);
     while !stack.exited() {
         if Instant::now() > limit {
@@ -273,6 +292,7 @@ pub fn run_one(
         injected,
         summary,
         exit_ok,
+        last_tick,
         problems,
         wall_s: started.elapsed().as_secs_f64(),
     })

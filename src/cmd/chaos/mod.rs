@@ -11,7 +11,9 @@
 //! - a killed process's successor publishes within 500 ms of the kill;
 //! - the trace reads to its end and lacks nothing of the simulator's ticks outside the
 //!   recorder's own outages;
-//! - the run finishes, and leaves no process, shared memory or lock behind.
+//! - the run ends as it was ended: the injector interrupts it (SIGINT, as Ctrl-C) once its
+//!   faults are over, the summary says `interrupted`, the trace reaches the last tick, and
+//!   nothing (process, shared memory, lock) is left behind.
 //!
 //! Each process's restart budget is raised to twice the run's faults, so that the budget (which
 //! has a test of its own) never ends a campaign's run.

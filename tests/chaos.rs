@@ -1,0 +1,111 @@
+//! A short seeded fault campaign as part of the suite: every process but the simulator killed
+//! and stopped for 2 s, in lockstep and in real time, with `rover chaos` checking the safety
+//! invariants of every run from its trace.
+
+mod common;
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// The campaign's directory; on drop it kills whatever of the campaign is left (by PID, from
+/// the command lines naming the directory) and removes it.
+struct Campaign {
+    dir: PathBuf,
+}
+
+impl Drop for Campaign {
+    fn drop(&mut self) {
+        let needle = format!("{}/", self.dir.display());
+        if let Ok(entries) = std::fs::read_dir("/proc") {
+            for e in entries.flatten() {
+                let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+                    continue;
+                };
+                if let Ok(cmd) = std::fs::read(e.path().join("cmdline"))
+                    && String::from_utf8_lossy(&cmd).contains(&needle)
+                {
+                    // SAFETY: a process of this test's campaign (its command line names our
+                    // directory).
+                    unsafe { libc::kill(pid, libc::SIGKILL) };
+                }
+            }
+        }
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+    }
+}
+
+#[test]
+fn a_short_campaign_kills_and_stops_every_process_in_both_modes_without_a_violation() {
+    let c = Campaign {
+        dir: std::env::temp_dir().join(format!("rover-chaos-{}", std::process::id())),
+    };
+    let _ = std::fs::remove_dir_all(&c.dir);
+    std::fs::create_dir_all(&c.dir).unwrap();
+    let json = c.dir.join("chaos.json");
+    let start = Instant::now();
+    let out = common::rover()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "chaos",
+            "launch.toml",
+            "--runs",
+            "2",
+            "--faults",
+            "24",
+            "--seed",
+            "1",
+        ])
+        .args(["--stop-s", "2"])
+        .arg("--out")
+        .arg(c.dir.join("runs"))
+        .arg("--summary-json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{text}\n{err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(s["violations"], serde_json::json!([]), "{s}");
+    assert_eq!(s["faults"], 24);
+    assert_eq!(s["runs"], 2);
+    // Every fault restarts at least one process (a 2 s stop is past the hang timeout).
+    assert!(s["restarts"].as_u64().unwrap() >= 24, "{s}");
+    assert!(s["max_time_to_safe_periods"].as_u64().unwrap() <= 2);
+    assert!(s["max_backward_m"].as_f64().unwrap() <= 0.005);
+    assert!(s["max_restart_ms"].as_f64().unwrap() <= 500.0);
+    assert_eq!(s["ticks_lost"], 0);
+    for (run, mode) in [(0, "lockstep"), (1, "realtime")] {
+        let r = &s["by_run"][run];
+        assert_eq!(r["mode"], mode);
+        assert_eq!(r["outcome"], "interrupted", "the injector ends each run");
+        let faults: Vec<&str> = r["faults"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f.as_str().unwrap())
+            .collect();
+        for p in [
+            "sensor",
+            "estimator",
+            "optimiser",
+            "controller",
+            "motor-driver",
+            "recorder",
+        ] {
+            assert!(
+                faults.contains(&format!("kill {p}").as_str()),
+                "{mode}: {faults:?}"
+            );
+            assert!(
+                faults.contains(&format!("stop 2.00 s {p}").as_str()),
+                "{mode}: {faults:?}"
+            );
+        }
+    }
+    // Bounded for a loaded machine (it takes about a minute here).
+    assert!(start.elapsed() < Duration::from_secs(900));
+}
