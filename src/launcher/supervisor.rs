@@ -102,6 +102,18 @@ fn describe(status: ExitStatus) -> String {
     }
 }
 
+/// The delay before the next restart of a process whose incarnation lived `lived`, after
+/// `restarts` restarts with the last delay `prev`: doubled while it keeps dying within
+/// [`QUICK_DEATH`] of its start (a crash loop), capped at [`MAX_BACKOFF`]; the first delay
+/// again after one that lived longer, and for the first restart.
+fn next_backoff(prev: Duration, lived: Duration, restarts: u32) -> Duration {
+    if lived < QUICK_DEATH && restarts > 0 {
+        (prev * 2).min(MAX_BACKOFF)
+    } else {
+        FIRST_BACKOFF
+    }
+}
+
 /// The last `error: …` line a child wrote to its log since `offset` (its own message: what
 /// `rover run` prints when it fails).
 fn last_error(log: &Path, offset: u64) -> Option<String> {
@@ -305,11 +317,7 @@ impl Supervisor {
                     how = format!("{how}: {e}");
                 }
                 if will_restart {
-                    p.backoff = if p.started.elapsed() < QUICK_DEATH && p.restarts > 0 {
-                        (p.backoff * 2).min(MAX_BACKOFF)
-                    } else {
-                        FIRST_BACKOFF
-                    };
+                    p.backoff = next_backoff(p.backoff, p.started.elapsed(), p.restarts);
                     p.restart_at = Some(Instant::now() + p.backoff);
                 } else {
                     let why = match p.entry.restart {
@@ -461,6 +469,20 @@ impl Drop for Supervisor {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_backoff_doubles_only_in_a_crash_loop() {
+        let quick = Duration::from_millis(300);
+        let long = Duration::from_secs(5);
+        assert_eq!(next_backoff(FIRST_BACKOFF, quick, 0), FIRST_BACKOFF);
+        let mut b = FIRST_BACKOFF;
+        for n in 1..10 {
+            b = next_backoff(b, quick, n);
+        }
+        assert_eq!(b, MAX_BACKOFF);
+        assert_eq!(next_backoff(b, long, 10), FIRST_BACKOFF);
+        assert_eq!(next_backoff(FIRST_BACKOFF, quick, 1), 2 * FIRST_BACKOFF);
+    }
 
     #[test]
     fn a_childs_own_error_line_is_found_after_its_incarnations_offset() {

@@ -22,6 +22,11 @@ use std::time::{Duration, Instant};
 pub const SPACING_M: f64 = 0.15;
 /// How long the stack may take to be healthy again before the next fault.
 const RECOVERY: Duration = Duration::from_secs(60);
+/// Wall time between two faults, at least: more than the launcher's crash-loop window (a
+/// process that dies within 1 s of its start restarts after a doubled backoff), so that a
+/// lockstep run, twenty times faster than real time, does not make one fault's restart look
+/// like a crash loop to the next.
+const MIN_WALL_GAP: Duration = Duration::from_millis(1200);
 
 /// A fault as it was injected.
 #[derive(Debug, Clone)]
@@ -215,15 +220,19 @@ pub fn run_one(
     if let Err(e) = stack.connect(&prefix, started + Duration::from_secs(60)) {
         problems.push(format!("{e:#}"));
     }
+    // Each fault waits for the rover to have driven SPACING_M since the one before, and for
+    // MIN_WALL_GAP to have passed.
+    let mut at_distance = 0.5 * SPACING_M;
+    let mut not_before = Instant::now();
     for (i, fault) in plan.faults.iter().enumerate() {
         if stack.rt.is_none() {
             break;
         }
-        let at_distance = (i as f64 + 0.5) * SPACING_M;
         let waiting = Instant::now();
         loop {
             stack.look()?;
-            let far = stack.truth.is_some_and(|t| t.distance_m >= at_distance);
+            let far = stack.truth.is_some_and(|t| t.distance_m >= at_distance)
+                && Instant::now() >= not_before;
             if far && stack.healthy() {
                 break;
             }
@@ -248,10 +257,12 @@ pub fn run_one(
         if !problems.is_empty() {
             break;
         }
+        at_distance = stack.truth.map_or(0.0, |t| t.distance_m) + SPACING_M;
         injected.push(inject(&mut stack, fault)?);
+        not_before = Instant::now() + MIN_WALL_GAP;
     }
     // Drive on once more, then end the run as Ctrl-C would.
-    let end_at = (plan.faults.len() as f64 + 0.5) * SPACING_M;
+    let end_at = at_distance;
     let waiting = Instant::now();
     while problems.is_empty() && !stack.exited() {
         stack.look()?;
@@ -318,6 +329,11 @@ fn inject(stack: &mut Stack, fault: &Fault) -> Result<Injected> {
         Kind::Kill | Kind::KillPair => {
             for &p in &pids {
                 signal(p, libc::SIGKILL);
+            }
+            // The stack is not healthy again before the victims are gone.
+            let limit = Instant::now() + Duration::from_secs(5);
+            while pids.iter().any(|&p| alive(p)) && Instant::now() < limit {
+                std::thread::sleep(Duration::from_millis(1));
             }
             at_ns
         }
