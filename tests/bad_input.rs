@@ -566,3 +566,34 @@ fn of_two_launches_with_one_prefix_started_together_exactly_one_runs() {
     assert!(!lock.exists(), "the lock file was left behind");
     drop(b);
 }
+
+#[test]
+fn a_terrain_that_does_not_cover_the_start_footprint_is_refused_before_anything_starts() {
+    // The rover's rear wheel sits at x = −0.3 m: a profile from x = 0 leaves it over nothing.
+    let dir = std::env::temp_dir().join(format!("rover-bad-{}-footprint", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("from_zero.csv");
+    std::fs::write(&file, "x,z\n0,0\n3,0\n").unwrap();
+    let out = rover()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "launch",
+            "launch.toml",
+            "--quiet",
+            "--set",
+            "terrain.kind=profile",
+        ])
+        .arg("--set")
+        .arg(format!("terrain.file=\"{}\"", file.display()))
+        .arg("--set")
+        .arg(format!("stack.prefix=footprint{}", std::process::id()))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    for part in ["from_zero.csv", "x [0.000, 3.000]", "sim.start_xy_m"] {
+        assert!(err.contains(part), "{part:?} missing: {err}");
+    }
+    assert!(!err.contains("launched"), "processes were started: {err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -4,6 +4,8 @@
 //! it lands at the same point however loaded the machine is.
 
 mod common;
+#[path = "../recorder/tests/common/python.rs"]
+mod python;
 
 use common::{LIMIT, Run, assert_clean, f64s, pid_of, signal, wait_for_tick};
 use recorder::invariants;
@@ -324,6 +326,11 @@ fn a_restarted_recorder_keeps_everything_an_earlier_one_wrote() {
         !run.mcap().with_extension("mcap.part1").exists(),
         "segments left beside the trace"
     );
+    // The official reader reads the joined trace to its end.
+    if let Some((n, error)) = python::python_reader(&run.mcap()) {
+        assert_eq!(error, None);
+        assert_eq!(n, t.counts().values().sum::<usize>());
+    }
     assert_clean(&run);
 }
 
@@ -343,6 +350,18 @@ fn a_recorder_killed_for_good_leaves_a_trace_that_reads_to_its_end() {
     let ticks = t.ticks("sim/truth");
     assert_eq!(ticks.first(), Some(&0));
     assert!(ticks.len() > 100, "{} ticks", ticks.len());
+    assert!(
+        run.summary()["trace"]
+            .as_str()
+            .unwrap()
+            .contains("repaired"),
+        "{}",
+        run.summary()
+    );
+    if let Some((n, error)) = python::python_reader(&run.mcap()) {
+        assert_eq!(error, None);
+        assert_eq!(n, t.counts().values().sum::<usize>());
+    }
     assert_clean(&run);
 }
 

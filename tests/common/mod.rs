@@ -183,7 +183,10 @@ pub fn assert_clean(run: &Run) {
 
 /// Waits until the run's simulator has published tick `tick` (read from the run's own ground
 /// truth, so a fault lands at the same point of the run however fast or loaded the machine is).
+/// Its node joins the run only once the launcher has started it: one before would make the
+/// launcher refuse the prefix as taken.
 pub fn wait_for_tick(run: &Run, tick: u64, start: Instant) {
+    pid_of(run, "simulator", start);
     let rt = rover_runtime::Runtime::new(&run.prefix, "tick-watch").expect("watch node");
     let mut truth = rt
         .reader::<shm_types::SimTruth>(&shm_types::SIM_TRUTH, 2)
