@@ -12,6 +12,12 @@ def load(name):
     return json.loads(p.read_text()) if p.exists() else None
 
 
+def outcomes(m):
+    """The modes' outcomes when not every mode finished, e.g. ` (time_limit / time_limit / finished)`."""
+    got = [m[k].get("outcome", "finished") for k in ("torque", "speed", "speed-sync") if k in m]
+    return "" if all(o == "finished" for o in got) else " (" + " / ".join(got) + ")"
+
+
 def row(label, c):
     m = c["modes"]
     t, s, y = m.get("torque"), m.get("speed"), m.get("speed-sync")
@@ -27,7 +33,8 @@ def row(label, c):
         f"{red.get('vs_speed-sync', float('nan')):+.1f}",
         f"{worst_apart:.3f}",
         "yes" if c["valid"] else "no",
-        " / ".join(f"{m[k]['distance_m']:.2f}" for k in ("torque", "speed", "speed-sync") if k in m),
+        " / ".join(f"{m[k]['distance_m']:.2f}" for k in ("torque", "speed", "speed-sync") if k in m)
+        + outcomes(m),
     ]
     return "| " + " | ".join(cells) + " |"
 

@@ -521,6 +521,9 @@ impl Holder {
     fn command(&mut self, chain: &Chain, sol: &Solution) -> [f64; WHEELS] {
         let mut state = chain.state;
         state.speed_mps = chain.truth.speed_mps;
+        // The speed is the truth's, so the state is valid whatever the estimator's readiness
+        // (which waits for the rover to be steady: the hold is what makes it so).
+        state.status = shm_types::EstimateStatus::Valid;
         let torques = sol.to_torques(state.header, 0);
         self.ctl.update(
             &state,

@@ -40,6 +40,14 @@ const MIN_REJECT_TOL_MPS: f64 = 0.01;
 /// flying).
 const MIN_LOADED_FOR_AIRBORNE: usize = 2;
 
+/// At readiness, a filtered attitude further than this (rad, 1°) from the steady window's is
+/// started again from the window.
+const RESTART_ATTITUDE_RAD: f64 = 0.0175;
+
+/// At readiness, a filtered speed further than this (m/s) from the wheels' is started again
+/// from them.
+const RESTART_SPEED_MPS: f64 = 0.02;
+
 /// Half-width (rad) of the window around the contact in which tactile readings count: 90°.
 const CONTACT_WINDOW: f64 = std::f64::consts::FRAC_PI_2;
 
@@ -292,10 +300,23 @@ impl Estimator {
             odometry: self.consensus.map(|c| c.speed),
             quantum,
         });
+        // The steady window corrects filters that started from a disturbed sample (one read
+        // while the brake decelerated the rover); filters that already agree with it run on
+        // undisturbed.
         if let Some(start) = start {
-            self.attitude.reset(start.roll, start.pitch);
-            self.speed.reset(start.speed);
-            speed = self.speed.speed();
+            let (dr, dp) = (
+                wrap(start.roll - self.attitude.roll()),
+                start.pitch - self.attitude.pitch(),
+            );
+            if !self.attitude.initialised() || dr.abs().max(dp.abs()) > RESTART_ATTITUDE_RAD {
+                self.attitude.reset(start.roll, start.pitch);
+            }
+            // A non-finite speed starts again too.
+            let agrees = (speed - start.speed).abs() <= RESTART_SPEED_MPS;
+            if !agrees {
+                self.speed.reset(start.speed);
+                speed = self.speed.speed();
+            }
         }
 
         out.header = Header {
@@ -561,6 +582,38 @@ mod tests {
             assert!((st.speed_mps - 0.1).abs() < 0.01, "{}", st.speed_mps);
             assert_eq!(st.rejected_wheels, 2);
         }
+    }
+
+    #[test]
+    fn an_estimator_started_while_the_rover_brakes_is_valid_only_with_the_true_attitude() {
+        // Its first samples are read while the brake decelerates the level rover at 2 m/s²:
+        // their specific force tilts by 11.5°, and the wheels slow down.
+        let cfg = LaunchConfig::default();
+        let r = cfg.rover.wheel_radius();
+        let mut est = Estimator::new(&cfg);
+        let mut st = blank_state();
+        let mut v: f64 = 0.3;
+        while v > 0.0 {
+            let mut s = driving(v, r);
+            s.accel_mps2 = [-2.0, 0.0, G];
+            feed(&mut est, &s, &mut st);
+            assert_eq!(st.status, EstimateStatus::Initialising, "while braking");
+            v -= 0.02;
+        }
+        // Stopped: valid after the settle samples, level, at rest.
+        let rest = driving(0.0, r);
+        let mut k = 0;
+        while st.status != EstimateStatus::Valid {
+            feed(&mut est, &rest, &mut st);
+            k += 1;
+            assert!(k <= 12, "not valid after {k} steady samples");
+        }
+        assert!(
+            st.pitch_rad.abs() < 0.2f64.to_radians(),
+            "pitch {}°",
+            st.pitch_rad.to_degrees()
+        );
+        assert!(st.speed_mps.abs() < 0.01, "speed {}", st.speed_mps);
     }
 
     #[test]

@@ -6,9 +6,9 @@
 //! atan(a/g) and, through the gravity term, corrupts the speed. So the estimate is
 //! [`EstimateStatus::Initialising`] until a window of samples is steady: the specific force
 //! is gravity-sized and keeps its direction, the body does not rotate, and the wheels agree on
-//! a speed that does not change. The attitude then starts from the window's mean specific force
-//! and the speed from the wheels. Until then the controller holds the rover, which makes the
-//! samples steady.
+//! a speed that does not change. An attitude more than 1° from the window's mean specific force
+//! then starts again from it, a speed more than 0.02 m/s from the wheels' from theirs. Until
+//! then the controller holds the rover, which makes the samples steady.
 //!
 //! The window starts again on a new input incarnation (the sensor process restarted), a tick
 //! that does not advance, or a gap of more than [`GAP_TICKS`] ticks (the estimator or its input
