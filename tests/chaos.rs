@@ -15,20 +15,9 @@ struct Campaign {
 
 impl Drop for Campaign {
     fn drop(&mut self) {
-        let needle = format!("{}/", self.dir.display());
-        if let Ok(entries) = std::fs::read_dir("/proc") {
-            for e in entries.flatten() {
-                let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
-                    continue;
-                };
-                if let Ok(cmd) = std::fs::read(e.path().join("cmdline"))
-                    && String::from_utf8_lossy(&cmd).contains(&needle)
-                {
-                    // SAFETY: a process of this test's campaign (its command line names our
-                    // directory).
-                    unsafe { libc::kill(pid, libc::SIGKILL) };
-                }
-            }
+        for pid in rover_runtime::processes_naming(&self.dir) {
+            // SAFETY: a process of this test's campaign (its command line names our directory).
+            unsafe { libc::kill(pid as i32, libc::SIGKILL) };
         }
         if !std::thread::panicking() {
             let _ = std::fs::remove_dir_all(&self.dir);
@@ -88,14 +77,10 @@ fn a_short_campaign_kills_and_stops_every_process_in_both_modes_without_a_violat
             .iter()
             .map(|f| f.as_str().unwrap())
             .collect();
-        for p in [
-            "sensor",
-            "estimator",
-            "optimiser",
-            "controller",
-            "motor-driver",
-            "recorder",
-        ] {
+        for p in rover_config::PROCESS_NAMES
+            .iter()
+            .filter(|p| **p != "simulator")
+        {
             assert!(
                 faults.contains(&format!("kill {p}").as_str()),
                 "{mode}: {faults:?}"

@@ -192,33 +192,26 @@ mod tests {
         trace
     }
 
+    /// Ground truth along x, facing along `orientation`.
+    fn along_x(xs: &[f64], orientation: [f64; 4]) -> Vec<shm_types::SimTruth> {
+        xs.iter()
+            .enumerate()
+            .map(|(k, &x)| {
+                let mut s = samples::sim_truth(k as u64);
+                s.position_m = [x, 0.0, 0.1];
+                s.orientation = orientation;
+                s
+            })
+            .collect()
+    }
+
     #[test]
     fn a_dip_below_the_furthest_point_is_the_backward_excursion() {
         let xs = [0.0, 0.01, 0.02, 0.017, 0.015, 0.03];
-        let truth = xs
-            .iter()
-            .enumerate()
-            .map(|(k, &x)| {
-                let mut s = samples::sim_truth(k as u64);
-                s.position_m = [x, 0.0, 0.1];
-                s.orientation = [1.0, 0.0, 0.0, 0.0];
-                s
-            })
-            .collect();
-        let back = backward_excursion_m(&trace_of(truth, vec![]));
+        let back = backward_excursion_m(&trace_of(along_x(&xs, [1.0, 0.0, 0.0, 0.0]), vec![]));
         assert!((back - 0.005).abs() < 1e-12, "{back}");
         // Facing −x, the same motion is backwards from the start.
-        let truth = xs
-            .iter()
-            .enumerate()
-            .map(|(k, &x)| {
-                let mut s = samples::sim_truth(k as u64);
-                s.position_m = [x, 0.0, 0.1];
-                s.orientation = [0.0, 0.0, 0.0, 1.0];
-                s
-            })
-            .collect();
-        let back = backward_excursion_m(&trace_of(truth, vec![]));
+        let back = backward_excursion_m(&trace_of(along_x(&xs, [0.0, 0.0, 0.0, 1.0]), vec![]));
         assert!((back - 0.03).abs() < 1e-12, "{back}");
     }
 

@@ -132,20 +132,7 @@ impl Run {
 
     /// Processes still alive whose command line mentions this run's directory.
     pub fn leftover_processes(&self) -> Vec<u32> {
-        // The directory with its separator: a run named `a` must not match a run named `a_b`.
-        let needle = format!("{}/", self.dir.to_string_lossy());
-        let mut found = Vec::new();
-        for e in std::fs::read_dir("/proc").unwrap().flatten() {
-            let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
-                continue;
-            };
-            if let Ok(cmd) = std::fs::read(e.path().join("cmdline"))
-                && String::from_utf8_lossy(&cmd).contains(&needle)
-            {
-                found.push(pid);
-            }
-        }
-        found
+        rover_runtime::processes_naming(&self.dir)
     }
 }
 

@@ -36,6 +36,7 @@ pub use heartbeat::{HEARTBEAT_ENV, Heartbeat};
 pub use ipc::{Input, Output, Payload, Runtime, Wake};
 pub use process::{
     RESUME_TICK_ENV, allowed_cpus, die_with_parent, first_tick, incarnation, pin_to_cpus,
+    processes_naming,
 };
 pub use resources::{alive_nodes, cleanup_dead_nodes, cleanup_run, iceoryx_config, run_files};
 pub use signals::{install_termination_handler, request_termination, terminating};

@@ -54,6 +54,25 @@ fn parse_resume(v: &str) -> Option<(u64, u64)> {
     Some((tick.trim().parse().ok()?, at.trim().parse().ok()?))
 }
 
+/// The processes whose command line names `dir` (as a directory: with its separator, so a
+/// directory `a` does not match `a_b`): what a run started under `dir` has left running.
+pub fn processes_naming(dir: &std::path::Path) -> Vec<u32> {
+    let needle = format!("{}/", dir.display());
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return Vec::new();
+    };
+    entries
+        .flatten()
+        .filter_map(|e| {
+            let pid = e.file_name().to_string_lossy().parse::<u32>().ok()?;
+            let cmd = std::fs::read(e.path().join("cmdline")).ok()?;
+            String::from_utf8_lossy(&cmd)
+                .contains(&needle)
+                .then_some(pid)
+        })
+        .collect()
+}
+
 /// The CPU cores the calling thread may run on now (Linux `sched_getaffinity`), ascending.
 pub fn allowed_cpus() -> Vec<u32> {
     // SAFETY: the set is a plain bitmask owned here; the kernel writes at most its size.

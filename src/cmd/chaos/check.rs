@@ -235,20 +235,10 @@ pub fn check(run: usize, r: &RunResult, deadline: u64, speed: f64) -> (Figures, 
 
 /// Processes, shared-memory files and the lock the run left behind.
 fn left_behind(r: &RunResult) -> Vec<String> {
-    let mut left = Vec::new();
-    let needle = format!("{}/", r.dir.display());
-    if let Ok(entries) = std::fs::read_dir("/proc") {
-        for e in entries.flatten() {
-            let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
-                continue;
-            };
-            if let Ok(cmd) = std::fs::read(e.path().join("cmdline"))
-                && String::from_utf8_lossy(&cmd).contains(&needle)
-            {
-                left.push(format!("process {pid}"));
-            }
-        }
-    }
+    let mut left: Vec<String> = rover_runtime::processes_naming(&r.dir)
+        .into_iter()
+        .map(|pid| format!("process {pid}"))
+        .collect();
     for f in rover_runtime::run_files(&r.prefix) {
         left.push(f.display().to_string());
     }

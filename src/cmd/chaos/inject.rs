@@ -85,7 +85,7 @@ pub fn overrides(plan: &RunPlan, index: usize, seed: u64, dir: &Path) -> Vec<Str
         format!("recorder.path=\"{}\"", dir.join("trace.mcap").display()),
     ];
     // The restart budget must not end a run the campaign keeps killing processes of.
-    for t in super::plan::TARGETS {
+    for t in super::plan::targets() {
         sets.push(format!("process.{t}.max_restarts={}", 2 * n + 5));
     }
     sets

@@ -12,15 +12,15 @@ use rand_chacha::ChaCha8Rng;
 use rover_config::TimeMode;
 use std::time::Duration;
 
-/// The processes faults are injected into.
-pub const TARGETS: [&str; 6] = [
-    "sensor",
-    "estimator",
-    "optimiser",
-    "controller",
-    "motor-driver",
-    "recorder",
-];
+/// The processes faults are injected into: every one but the simulator, whose death ends the
+/// run.
+pub fn targets() -> Vec<&'static str> {
+    rover_config::PROCESS_NAMES
+        .iter()
+        .copied()
+        .filter(|p| *p != "simulator")
+        .collect()
+}
 
 /// Shortest and longest random stop.
 const STOP_RANGE_S: (f64, f64) = (0.1, 2.5);
@@ -75,13 +75,14 @@ pub fn plan(runs: usize, faults: usize, seed: u64, stop: Option<Duration>) -> Ve
         .map(|r| {
             let n = faults / runs + usize::from(r < faults % runs);
             let mut list = Vec::with_capacity(n);
-            let mut order = TARGETS;
+            let all = targets();
+            let mut order = all.clone();
             for i in 0..n {
-                let round = i / TARGETS.len();
-                if i % TARGETS.len() == 0 {
+                let round = i / order.len();
+                if i % order.len() == 0 {
                     order.shuffle(&mut rng);
                 }
-                let target = order[i % TARGETS.len()];
+                let target = order[i % order.len()];
                 let kind = match round % 3 {
                     0 => Kind::Kill,
                     1 => Kind::Stop(stop.unwrap_or_else(|| {
@@ -91,8 +92,8 @@ pub fn plan(runs: usize, faults: usize, seed: u64, stop: Option<Duration>) -> Ve
                 };
                 let mut targets = vec![target];
                 if kind == Kind::KillPair {
-                    let others: Vec<_> = TARGETS.iter().filter(|t| **t != target).collect();
-                    targets.push(others[rng.random_range(0..others.len())]);
+                    let others: Vec<_> = all.iter().filter(|t| **t != target).collect();
+                    targets.push(*others[rng.random_range(0..others.len())]);
                 }
                 list.push(Fault { kind, targets });
             }
@@ -122,7 +123,7 @@ mod tests {
         assert_eq!(p[0].mode, TimeMode::Lockstep);
         assert_eq!(p[1].mode, TimeMode::Realtime);
         for run in &p {
-            for t in TARGETS {
+            for t in targets() {
                 assert!(
                     run.faults.iter().any(|f| f.targets.contains(&t)),
                     "{t} never hit"
@@ -145,7 +146,7 @@ mod tests {
     #[test]
     fn eighteen_faults_give_each_process_each_kind_and_a_seed_gives_one_plan() {
         let p = plan(1, 18, 7, Some(Duration::from_secs(2)));
-        for t in TARGETS {
+        for t in targets() {
             let kinds: Vec<_> = p[0]
                 .faults
                 .iter()
