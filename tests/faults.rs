@@ -52,7 +52,7 @@ fn restarted_estimator_and_driver_never_drive_the_rover_backwards() {
     assert!(end[0] > 1.99, "finished at x = {}", end[0]);
 
     let t = trace(&run);
-    let back = invariants::backward_excursion_m(&t);
+    let back = invariants::backward_excursion_m(&t, false);
     assert!(back < MAX_BACKWARD_M, "rolled back {back} m");
     let top = invariants::max_speed_mps(&t);
     assert!(top < 0.15, "reached {top} m/s");
@@ -119,7 +119,7 @@ fn a_restarted_driver_holds_the_rover_on_a_slope_while_the_estimator_is_gone_for
     );
     // It never rolled back, and from the restarted driver's first output to the end it held
     // where it had stopped.
-    let back = invariants::backward_excursion_m(&t);
+    let back = invariants::backward_excursion_m(&t, false);
     assert!(back < MAX_BACKWARD_M, "rolled back {back} m on the slope");
     let truth = t.messages("sim/truth");
     let at = |m: &recorder::TraceMessage| f64s(&m.value["position_m"]);
@@ -239,7 +239,7 @@ fn a_hung_process_is_killed_and_restarted_and_a_brief_stop_is_waited_out() {
     );
     let t = trace(&run);
     assert!(invariants::armed_without_fresh_command(&t, 2).is_empty());
-    assert!(invariants::backward_excursion_m(&t) < MAX_BACKWARD_M);
+    assert!(invariants::backward_excursion_m(&t, false) < MAX_BACKWARD_M);
     assert_clean(&run);
 }
 

@@ -458,16 +458,27 @@ fn realtime_run_keeps_the_control_rate() {
     let wall = s["wall_time_s"].as_f64().unwrap();
     let sim = s["duration_s"].as_f64().unwrap();
     assert!(
-        (sim - 10.0).abs() < 1.5,
-        "1 m at 0.1 m/s took {sim} s simulated"
-    );
-    assert!(
         wall > 0.9 * sim && wall < sim + 10.0,
         "wall {wall} s for {sim} s simulated"
     );
     assert!(s["missed_deadlines"].as_u64().is_some());
 
     let trace = recorder::read_trace(&run.mcap()).unwrap();
+    // The speed is held: the median over the middle half of the run is within 5% of 0.1 m/s.
+    // (The run's length also counts the start, and every deadline a loaded machine misses
+    // makes the driver brake to a stop.)
+    let mut speeds: Vec<f64> = trace
+        .messages("sim/truth")
+        .iter()
+        .map(|m| m.value["speed_mps"].as_f64().unwrap())
+        .collect();
+    let n = speeds.len();
+    let mut middle = speeds.split_off(n / 4);
+    middle.truncate(n / 2);
+    middle.sort_by(f64::total_cmp);
+    let median = middle[middle.len() / 2];
+    assert!((median - 0.1).abs() < 0.005, "median speed {median} m/s");
+    assert!(sim < 20.0, "1 m at 0.1 m/s took {sim} s simulated");
     let stamps: Vec<f64> = trace
         .messages("rover/sensors")
         .iter()

@@ -6,7 +6,7 @@
 //! ```no_run
 //! # fn main() -> Result<(), recorder::ReadError> {
 //! let trace = recorder::read_trace("runs/latest.mcap".as_ref())?;
-//! let back = recorder::invariants::backward_excursion_m(&trace);
+//! let back = recorder::invariants::backward_excursion_m(&trace, false);
 //! assert!(back < 0.005, "rolled back {back} m");
 //! # Ok(()) }
 //! ```
@@ -38,11 +38,13 @@ fn forward(q: [f64; 4]) -> [f64; 3] {
     ]
 }
 
-/// The largest distance (m) the rover's reference point moved backwards, along its own forward
-/// axis, from the furthest point it had reached: the sum of each tick's displacement along the
-/// body's forward axis is its progress, and this is the deepest dip of progress below its
-/// running maximum (0 for a rover that never rolls back).
-pub fn backward_excursion_m(trace: &Trace) -> f64 {
+/// The largest distance (m) the rover's reference point moved against the commanded direction
+/// (`reverse`: the set speed is negative, so backwards is along the body's forward axis) from
+/// the furthest point it had reached: the sum of each tick's displacement along the commanded
+/// direction is its progress, and this is the deepest dip of progress below its running maximum
+/// (0 for a rover that never rolls back).
+pub fn backward_excursion_m(trace: &Trace, reverse: bool) -> f64 {
+    let sign = if reverse { -1.0 } else { 1.0 };
     let mut progress = 0.0;
     let mut best: f64 = 0.0;
     let mut worst: f64 = 0.0;
@@ -56,7 +58,7 @@ pub fn backward_excursion_m(trace: &Trace) -> f64 {
         };
         if let Some(a) = prev {
             let f = forward(q);
-            progress += (p[0] - a[0]) * f[0] + (p[1] - a[1]) * f[1] + (p[2] - a[2]) * f[2];
+            progress += sign * ((p[0] - a[0]) * f[0] + (p[1] - a[1]) * f[1] + (p[2] - a[2]) * f[2]);
         }
         prev = Some(p);
         best = best.max(progress);
@@ -208,10 +210,15 @@ mod tests {
     #[test]
     fn a_dip_below_the_furthest_point_is_the_backward_excursion() {
         let xs = [0.0, 0.01, 0.02, 0.017, 0.015, 0.03];
-        let back = backward_excursion_m(&trace_of(along_x(&xs, [1.0, 0.0, 0.0, 0.0]), vec![]));
+        let ahead = trace_of(along_x(&xs, [1.0, 0.0, 0.0, 0.0]), vec![]);
+        let back = backward_excursion_m(&ahead, false);
         assert!((back - 0.005).abs() < 1e-12, "{back}");
+        // Commanded in reverse, the same motion is against it from the start.
+        let back = backward_excursion_m(&ahead, true);
+        assert!((back - 0.03).abs() < 1e-12, "{back}");
         // Facing −x, the same motion is backwards from the start.
-        let back = backward_excursion_m(&trace_of(along_x(&xs, [0.0, 0.0, 0.0, 1.0]), vec![]));
+        let facing_back = trace_of(along_x(&xs, [0.0, 0.0, 0.0, 1.0]), vec![]);
+        let back = backward_excursion_m(&facing_back, false);
         assert!((back - 0.03).abs() < 1e-12, "{back}");
     }
 

@@ -37,6 +37,8 @@ const SUPERVISE_PERIOD: Duration = Duration::from_millis(10);
 const DRAIN: Duration = Duration::from_millis(50);
 /// SIGTERM to SIGKILL.
 const GRACE: Duration = Duration::from_secs(3);
+/// The file in the run directory that says the simulator has published its first tick.
+pub const TICKING: &str = "ticking";
 
 /// `rover launch [FILE] [--set k=v]... [--summary-json PATH]`
 #[derive(clap::Args, Debug)]
@@ -46,8 +48,11 @@ pub struct LaunchCmd {
     /// Also write the summary as JSON to this file.
     #[arg(long, value_name = "PATH")]
     summary_json: Option<PathBuf>,
-    /// Directory for the resolved launch file, the children's logs and their PIDs
-    /// (default: a fresh directory under the system temp dir, removed after a finished run).
+    /// Directory for the resolved launch file, the children's logs, their PIDs (`pids.json`) and
+    /// `ticking`, written once the simulator has published its first tick: a tool that joins
+    /// the run with a node of its own waits for it, since an extra subscriber before the start
+    /// could let the simulator start before the recorder is listening (default: a fresh
+    /// directory under the system temp dir, removed after a finished run).
     #[arg(long, value_name = "DIR")]
     run_dir: Option<PathBuf>,
     /// No live status line.
@@ -365,6 +370,10 @@ fn supervise(
         }
 
         if let Some(t) = &watch.truth {
+            if last_tick.is_none() {
+                std::fs::write(run_dir.join(TICKING), format!("{}\n", t.header.tick))
+                    .with_context(|| format!("writing {}", run_dir.join(TICKING).display()))?;
+            }
             if last_tick != Some(t.header.tick) {
                 last_tick = Some(t.header.tick);
                 last_progress = Instant::now();

@@ -170,10 +170,15 @@ pub fn assert_clean(run: &Run) {
 
 /// Waits until the run's simulator has published tick `tick` (read from the run's own ground
 /// truth, so a fault lands at the same point of the run however fast or loaded the machine is).
-/// Its node joins the run only once the launcher has started it: one before would make the
-/// launcher refuse the prefix as taken.
+/// Its node joins the run only once the simulator is ticking (the launcher writes `ticking` in
+/// its run directory): a node before the launcher's checks makes it refuse the prefix as taken,
+/// and an extra subscriber before the first tick could let the simulator start before the
+/// recorder listens.
 pub fn wait_for_tick(run: &Run, tick: u64, start: Instant) {
-    pid_of(run, "simulator", start);
+    while !run.dir.join("logs").join("ticking").exists() {
+        assert!(start.elapsed() < LIMIT, "the run never started ticking");
+        std::thread::sleep(Duration::from_millis(5));
+    }
     let rt = rover_runtime::Runtime::new(&run.prefix, "tick-watch").expect("watch node");
     let mut truth = rt
         .reader::<shm_types::SimTruth>(&shm_types::SIM_TRUTH, 2)

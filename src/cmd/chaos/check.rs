@@ -107,8 +107,17 @@ pub fn check(run: usize, r: &RunResult, deadline: u64, speed: f64) -> (Figures, 
     } else if !trace.complete {
         flag(None, None, "trace", "no summary or footer".into());
     }
-    // Interrupted, the trace goes on to the run's last tick on the simulator's topics.
-    let last = trace.ticks(shm_types::SIM_TRUTH.name).last().copied();
+    // The trace starts at tick 0 and, interrupted, goes on to the run's last tick.
+    let ticks = trace.ticks(shm_types::SIM_TRUTH.name);
+    if ticks.first() != Some(&0) {
+        flag(
+            None,
+            ticks.first().copied(),
+            "trace",
+            format!("the trace starts at tick {:?}, not 0", ticks.first()),
+        );
+    }
+    let last = ticks.last().copied();
     if let (Some(seen), last) = (r.last_tick, last)
         && last.is_none_or(|l| l < seen)
     {
@@ -144,7 +153,7 @@ pub fn check(run: usize, r: &RunResult, deadline: u64, speed: f64) -> (Figures, 
             );
         }
     }
-    f.max_backward_m = invariants::backward_excursion_m(&trace);
+    f.max_backward_m = invariants::backward_excursion_m(&trace, speed < 0.0);
     if f.max_backward_m > MAX_BACKWARD_M {
         flag(
             None,

@@ -129,8 +129,9 @@ impl Stack {
         !matches!(self.child.try_wait(), Ok(None))
     }
 
-    /// Connects to the run once the launcher has started it (a node on the prefix before that
-    /// would make the launcher refuse the prefix as taken).
+    /// Connects to the run once its simulator is ticking (a node on the prefix before the
+    /// launcher's checks makes it refuse the prefix as taken, and an extra subscriber before
+    /// the first tick could let the simulator start before the recorder listens).
     fn connect(&mut self, prefix: &str, limit: Instant) -> Result<()> {
         while self.rt.is_none() {
             if self.exited() {
@@ -139,7 +140,11 @@ impl Stack {
             if Instant::now() > limit {
                 bail!("the run did not start");
             }
-            if pids(&self.dir).is_some()
+            if self
+                .dir
+                .join("logs")
+                .join(crate::launcher::TICKING)
+                .exists()
                 && let Ok(rt) = Runtime::new(prefix, "chaos")
             {
                 let truth = rt.reader(&SIM_TRUTH, 4)?;

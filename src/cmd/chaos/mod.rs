@@ -45,7 +45,7 @@ pub struct ChaosArgs {
     /// Every stop lasts this long (s); random within 0.1–2.5 s otherwise.
     #[arg(long, value_name = "SECONDS")]
     stop_s: Option<f64>,
-    /// Directory for each run's trace, summary and logs (default: runs/chaos).
+    /// Directory for each run's trace, summary and logs.
     #[arg(long, value_name = "DIR", default_value = "runs/chaos")]
     out: PathBuf,
     /// Also write the campaign's results as JSON to this file.
