@@ -235,18 +235,17 @@ pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
         .map(|p| (p.entry.name.clone(), p.restarts))
         .collect();
     drop(sup);
+    let finished = end.0 == Outcome::Finished;
+    let mut summary = Summary::new(cfg, &watch, restarts, wall, end, events);
+    drop(watch);
+    drop(rt);
     let removed = cleanup_run(prefix);
     tracing::debug!("removed {removed} leftover files of the run");
-    let finished = end.0 == Outcome::Finished;
     if finished && temp_dir {
         let _ = std::fs::remove_dir_all(&run_dir);
     } else if !finished {
         tracing::warn!("process logs kept in {}", run_dir.display());
     }
-    let mut summary = Summary::new(cfg, &watch, restarts, wall, end, events);
-    drop(watch);
-    drop(rt);
-    cleanup_run(prefix);
     if cfg.enabled("recorder") {
         // Every recorder incarnation wrote its own segment, the last may have been killed: one
         // complete file of all of them, in place of the path.
