@@ -433,6 +433,13 @@ pub struct SimTruth {
     pub missed_commands: u64,
 }
 
+/// The stack's freshness rule: a sample of tick `sample` is fresh at tick `now` when it is not
+/// from the future and less than `max_age` ticks old (`max_age` 1: only the current tick's; 0
+/// counts as 1). The motor driver's command deadline and the controller's inputs both use it.
+pub fn is_fresh(sample: u64, now: u64, max_age: u64) -> bool {
+    sample <= now && now - sample < max_age.max(1)
+}
+
 /// Payloads that start with a [`Header`].
 pub trait HasHeader {
     /// The sample's header.

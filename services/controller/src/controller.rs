@@ -9,11 +9,7 @@ use shm_types::{
     State, Torques, WHEELS, Wheel, WheelCmd, sensor_valid,
 };
 
-/// Whether a sample of tick `sample` is fresh at tick `now`: not from the future and less than
-/// `max_age` ticks old (`max_age` = 1: only the current tick's sample is fresh).
-pub fn is_fresh(sample: u64, now: u64, max_age: u64) -> bool {
-    sample <= now && now - sample < max_age.max(1)
-}
+pub use shm_types::is_fresh;
 
 /// Bit i set: wheel i touched nothing this tick (its contact angle is held while its tactile
 /// array is valid).

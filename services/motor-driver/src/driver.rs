@@ -1,15 +1,7 @@
 //! The motor driver's limits and safety latch.
 
 use rover_config::{LaunchConfig, SafeState};
-use shm_types::{CommandStatus, DriverState, Header, HwMotors, WHEELS, WheelCmd};
-
-/// Whether a command of tick `cmd_tick` is fresh at tick `now`: not from the future and less
-/// than `deadline_periods` ticks old. With the default 2, the commands of the current and the
-/// previous tick are fresh; the second tick in a row without a new command is the safe state.
-/// The simulator's actuator watchdog applies the same rule.
-pub fn command_is_fresh(cmd_tick: u64, now: u64, deadline_periods: u64) -> bool {
-    cmd_tick <= now && now - cmd_tick < deadline_periods.max(1)
-}
+use shm_types::{CommandStatus, DriverState, Header, HwMotors, WHEELS, WheelCmd, is_fresh};
 
 /// An [`HwMotors`] sample in the brake state with zero torques and no command.
 pub fn blank_motors() -> HwMotors {
@@ -35,7 +27,9 @@ struct Held {
 /// amplifier executes the safe state. It arms after `rearm_ticks` consecutive ticks each
 /// bringing a new fresh driving command (any status but [`CommandStatus::Hold`]); the torque
 /// then ramps from zero at the slew limit. Armed, it follows commands within saturation and
-/// slew limits; a tick without a fresh command ([`command_is_fresh`]) or a fresh `Hold`
+/// slew limits; a tick without a fresh command ([`shm_types::is_fresh`] within
+/// `deadline_periods`: with the default 2, the commands of the current and the previous tick)
+/// or a fresh `Hold`
 /// command latches the safe state again. A command with a non-finite torque is rejected (as if
 /// it had not arrived). A tick that goes backwards (the hardware side restarted) forgets every
 /// command, so an armed driver goes safe and must be re-armed.
@@ -142,7 +136,7 @@ impl MotorDriver {
         }
         let fresh = self
             .held
-            .filter(|h| command_is_fresh(h.tick, current_tick, self.deadline));
+            .filter(|h| is_fresh(h.tick, current_tick, self.deadline));
         let driving = fresh.filter(|h| !h.hold);
 
         self.state = if self.state == DriverState::Armed {

@@ -16,5 +16,5 @@
 mod driver;
 mod schedule;
 
-pub use driver::{MotorDriver, blank_motors, command_is_fresh};
+pub use driver::{MotorDriver, blank_motors};
 pub use schedule::wait_for_command_ns;
