@@ -65,6 +65,11 @@ pub struct RunResult {
     pub wall_s: f64,
 }
 
+/// The service prefix of run `index` of this campaign: unique per injector process.
+pub fn run_prefix(index: usize, seed: u64) -> String {
+    format!("chaos{}s{seed}r{index}", std::process::id())
+}
+
 /// The `--set` overrides a campaign adds to the user's for run `index` of `plan`.
 pub fn overrides(plan: &RunPlan, index: usize, seed: u64, dir: &Path) -> Vec<String> {
     let n = plan.faults.len();
@@ -74,10 +79,7 @@ pub fn overrides(plan: &RunPlan, index: usize, seed: u64, dir: &Path) -> Vec<Str
     };
     let mut sets = vec![
         format!("stack.mode=\"{mode}\""),
-        format!(
-            "stack.prefix=\"chaos{}s{seed}r{index}\"",
-            std::process::id()
-        ),
+        format!("stack.prefix=\"{}\"", run_prefix(index, seed)),
         format!("stack.seed={}", seed.wrapping_add(index as u64)),
         // The injector ends the run; these only bound one that goes wrong (`time_limit`).
         "stack.distance_m=0".to_string(),
@@ -183,20 +185,18 @@ impl Stack {
 }
 
 /// Runs one planned run: `launch` is the `rover launch` command line up to its `--set`s
-/// (launch file and the user's overrides), `sets` this run's own.
+/// (launch file and the user's overrides), `sets` this run's own ([`overrides`]), `prefix` its
+/// service prefix ([`run_prefix`]).
 pub fn run_one(
     launch: &[String],
     sets: &[String],
+    prefix: &str,
     plan: &RunPlan,
     dir: &Path,
 ) -> Result<RunResult> {
     let _ = std::fs::remove_dir_all(dir);
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let prefix = sets
-        .iter()
-        .find_map(|s| s.strip_prefix("stack.prefix="))
-        .map(|p| p.trim_matches('"').to_string())
-        .unwrap_or_default();
+    let prefix = prefix.to_string();
     let exe = std::env::current_exe().context("locating the rover executable")?;
     let mut cmd = Command::new(exe);
     cmd.arg("launch")

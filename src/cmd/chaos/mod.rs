@@ -142,7 +142,8 @@ pub fn run(args: &ChaosArgs) -> Result<()> {
             plan.mode,
             dir.display()
         );
-        let result = inject::run_one(&launch, &sets, plan, &dir)?;
+        let prefix = inject::run_prefix(i, args.seed);
+        let result = inject::run_one(&launch, &sets, &prefix, plan, &dir)?;
         let mut c = cfg.clone();
         c.stack.mode = plan.mode;
         let (figures, violations) = check::check(
