@@ -56,6 +56,13 @@ pub(super) fn physics_world(
     // wheels: a braked rover at rest keeps lateral wheel preloads of 0.4–0.7 of its normal
     // force at friction 0.7, against 0.04 with it (`examples/settings.rs`).
     ip.friction_in_bias_pass = true;
+    // No contact clustering: a wheel on a mesh or heightfield touches two to four triangles,
+    // one manifold each, and clustering merges them into one solver manifold rebuilt every step
+    // whose warm-start impulses are carried over by nearest point. At rest that carry-over
+    // alternates between points from step to step, so the friction impulses holding the rover
+    // laterally restart from the wrong split every other step: the body's lateral speed and
+    // specific force flip sign each tick. Per-triangle manifolds keep their own warm start.
+    ip.contact_clustering = false;
     ip.normalized_prediction_distance = PREDICTION_M as Real;
     ip.length_unit = 1.0;
     ip.num_internal_pgs_iterations = cfg.sim.pgs_iterations.max(1) as usize;

@@ -1,7 +1,7 @@
 //! The validation protocol: terrains and poses, each pose dropped, held at rest by the stack's
 //! torque controller and measured over the window.
 
-use super::model::{model_normals, state_error, true_state, weight};
+use super::model::{state_error, true_state, weight};
 use super::report::{PoseResult, Report, exceeds, failures};
 use super::*;
 use anyhow::{Context, bail};
@@ -398,7 +398,10 @@ fn try_pose(
     let slip = chain.truth.wheel_slip_total_m.iter().sum::<f64>() - slip0;
     let est = RoverState::from(chain.state());
     let truth = true_state(&chain.truth);
-    let predicted_true = model_normals(opt.model(), &truth, &applied).unwrap_or([f64::NAN; WHEELS]);
+    let predicted_true = opt
+        .model()
+        .normals_for_torques(&truth, &applied)
+        .unwrap_or([f64::NAN; WHEELS]);
     let w = weight(cfg);
     let radius = cfg.rover.wheel_radius();
     let correction = (0..WHEELS)

@@ -17,6 +17,7 @@
 mod assemble;
 mod error;
 mod forces;
+mod given_torques;
 mod layout;
 mod matrices;
 mod qr;
