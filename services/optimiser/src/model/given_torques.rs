@@ -74,7 +74,7 @@ impl RoverModel {
 
 #[cfg(test)]
 mod tests {
-    use crate::{Optimiser, RoverModel, RoverState};
+    use crate::{Optimiser, RoverState};
     use rover_config::LaunchConfig;
     use shm_types::WHEELS;
 
