@@ -687,10 +687,14 @@ pub struct Estimator {
     pub contact_threshold: f64,
     /// Time constant of the speed estimate's low-pass (s, 0.001 to 100).
     pub speed_tau_s: f64,
-    /// Consecutive steady samples (1 to 1000: gravity-sized specific force, no rotation, speed
-    /// agreeing with the wheels) the estimate needs before it is valid: after the start, a
-    /// restart, or a gap in its input.
+    /// Samples (1 to 1000) of the window that must be steady (by its mean and spread against the
+    /// sensors' stated noise: gravity-sized specific force, no rotation, a wheel speed that
+    /// neither spreads nor trends) before the estimate is valid: after the start, a restart, or
+    /// a gap in its input.
     pub settle_samples: u32,
+    /// An estimate not valid for longer than this (s, 0.01 to 600) carries a warning that names
+    /// the readiness criterion that fails and its value, logged once per spell.
+    pub ready_warn_s: f64,
 }
 
 impl Default for Estimator {
@@ -700,6 +704,7 @@ impl Default for Estimator {
             contact_threshold: 0.02,
             speed_tau_s: 0.05,
             settle_samples: 10,
+            ready_warn_s: 1.0,
         }
     }
 }
@@ -1205,6 +1210,7 @@ impl LaunchConfig {
         range("estimator.contact_threshold", e.contact_threshold, 0.0, 1.0)?;
         range("estimator.speed_tau_s", e.speed_tau_s, 0.001, 100.0)?;
         int_range("estimator.settle_samples", e.settle_samples, 1, 1000)?;
+        range("estimator.ready_warn_s", e.ready_warn_s, 0.01, 600.0)?;
 
         let m = &self.motor_driver;
         int_range("motor_driver.deadline_periods", m.deadline_periods, 1, 1000)?;

@@ -6,8 +6,8 @@
 
 use shm_types::{
     Actuation, CommandStatus, ContactSource, ControlMode, DriverState, EstimateStatus, Header,
-    HwMotors, HwSensors, RunEnd, SimTruth, SolveStatus, Solver, State, TACTILE_SENSORS, Torques,
-    WHEELS, WheelCmd, sensor_valid,
+    HwMotors, HwSensors, NotReady, RunEnd, SimTruth, SolveStatus, Solver, State, TACTILE_SENSORS,
+    Torques, WHEELS, WheelCmd, sensor_valid,
 };
 
 /// Control period of the samples (s): 100 Hz.
@@ -118,6 +118,10 @@ pub fn state(tick: u64) -> State {
         valid: sensor_valid::ALL,
         rejected_wheels: u32::from(tick.is_multiple_of(23)),
         status: EstimateStatus::Valid,
+        not_ready: NotReady::None,
+        not_ready_value: 0.0,
+        not_ready_s: 0.0,
+        ready_warning: 0,
         reserved: 0,
     }
 }

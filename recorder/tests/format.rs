@@ -83,6 +83,10 @@ fn hand_state() -> State {
         valid: sensor_valid::ALL,
         rejected_wheels: 2,
         status: shm_types::EstimateStatus::Initialising,
+        not_ready: shm_types::NotReady::Spread,
+        not_ready_value: 0.25,
+        not_ready_s: 1.5,
+        ready_warning: 1,
         reserved: 0,
     }
 }

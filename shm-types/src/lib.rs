@@ -143,10 +143,70 @@ pub enum EstimateStatus {
     Valid = 1,
 }
 
+/// Why an estimate is not valid yet: the first readiness criterion its window fails. The value
+/// beside it in [`State`] is in the criterion's unit.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
+#[repr(C)]
+#[type_name("rover.NotReady.v1")]
+pub enum NotReady {
+    /// Ready: the estimate is valid.
+    #[default]
+    None = 0,
+    /// The window is still filling (value: samples in it).
+    Filling = 1,
+    /// No valid accelerometer or gyro sample (the window starts again).
+    NoImu = 2,
+    /// The wheels agree on no speed (the window starts again).
+    NoOdometry = 3,
+    /// The mean specific force is not gravity-sized (value: |‖f̄‖ − g| / g).
+    Gravity = 4,
+    /// The body rotates (value: mean body rate, rad/s).
+    Rotation = 5,
+    /// The specific force spreads beyond the accelerometer's noise (value: RMS spread, m/s²).
+    Spread = 6,
+    /// The wheels' speed spreads (value: max − min, m/s).
+    SpeedSpread = 7,
+    /// The wheels' speed trends: the rover speeds up or brakes (value: |trend|, m/s²).
+    Acceleration = 8,
+}
+
+impl NotReady {
+    /// Every criterion, in the order the gate checks them after the window's fill.
+    pub const ALL: [NotReady; 9] = [
+        Self::None,
+        Self::Filling,
+        Self::NoImu,
+        Self::NoOdometry,
+        Self::Gravity,
+        Self::Rotation,
+        Self::Spread,
+        Self::SpeedSpread,
+        Self::Acceleration,
+    ];
+
+    /// The criterion as a person reads it, with the unit of its value.
+    pub fn describe(self) -> (&'static str, &'static str) {
+        match self {
+            Self::None => ("ready", ""),
+            Self::Filling => ("window filling", "samples"),
+            Self::NoImu => ("no valid IMU sample", ""),
+            Self::NoOdometry => ("wheels agree on no speed", ""),
+            Self::Gravity => ("specific force not gravity-sized", "of g"),
+            Self::Rotation => ("body rotating", "rad/s"),
+            Self::Spread => (
+                "specific force spread beyond the accelerometer noise",
+                "m/s²",
+            ),
+            Self::SpeedSpread => ("wheel speeds spread", "m/s"),
+            Self::Acceleration => ("speed trending (accelerating or braking)", "m/s²"),
+        }
+    }
+}
+
 /// The rover state vector s of the paper plus the speed estimate: `rover/state`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("rover.State.v2")]
+#[type_name("rover.State.v3")]
 pub struct State {
     /// Common header.
     pub header: Header,
@@ -171,6 +231,14 @@ pub struct State {
     pub rejected_wheels: u32,
     /// Whether the estimate has converged ([`EstimateStatus::Initialising`] until it has).
     pub status: EstimateStatus,
+    /// Why it has not, yet ([`NotReady::None`] when valid).
+    pub not_ready: NotReady,
+    /// The failing criterion's value, in its unit ([`NotReady`]; 0 when valid).
+    pub not_ready_value: f64,
+    /// How long the estimate has not been valid (s; 0 while it is).
+    pub not_ready_s: f64,
+    /// 1 once the estimate has not been valid for longer than `estimator.ready_warn_s`.
+    pub ready_warning: u32,
     /// Padding, always 0.
     pub reserved: u32,
 }

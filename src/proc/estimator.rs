@@ -18,9 +18,19 @@ pub fn main(ctx: &Ctx) -> Result<()> {
             continue;
         }
         while let Some(s) = sensors_in.take()? {
+            let warned = state.ready_warning != 0;
             est.update(&s, &mut state);
             state.header = ctx.rt.header(s.header.tick, s.header.origin_ns);
             out.publish(&state)?;
+            if state.ready_warning != 0 && !warned {
+                let (what, unit) = state.not_ready.describe();
+                tracing::warn!(
+                    "tick {}: state not valid for {:.2} s: {what} ({:.4} {unit})",
+                    s.header.tick,
+                    state.not_ready_s,
+                    state.not_ready_value
+                );
+            }
         }
     }
     Ok(())

@@ -1,10 +1,12 @@
 //! The run's log as `foxglove.Log` messages: the launcher's entries (`rover/log`) as they come,
 //! and the events the samples show, each once, when it happens: the motor driver's safe-state
-//! latches and releases, the controller's degraded and holding spells, the simulator's end of
-//! the run. A new incarnation of a producer starts its story afresh.
+//! latches and releases, the controller's degraded and holding spells, the estimator's readiness
+//! warning, the simulator's end of the run. A new incarnation of a producer starts its story
+//! afresh.
 
 use shm_types::{
-    CommandStatus, DriverState, HwMotors, LogEntry, LogLevel, Process, RunEnd, SimTruth, WheelCmd,
+    CommandStatus, DriverState, EstimateStatus, HwMotors, LogEntry, LogLevel, Process, RunEnd,
+    SimTruth, State, WheelCmd,
 };
 
 use crate::messages::{Log, Time};
@@ -42,6 +44,8 @@ pub struct Events {
     driver: Option<(u64, DriverState, u64)>,
     /// The controller's (incarnation, status, tick it entered the status).
     controller: Option<(u64, CommandStatus, u64)>,
+    /// The estimator's (incarnation, whether its readiness warning of this spell was told).
+    estimator: Option<(u64, bool)>,
     /// Whether the end of the run has been told.
     ended: bool,
 }
@@ -129,6 +133,32 @@ impl Events {
             WARNING
         };
         Some(log(stamp, level, name, text))
+    }
+
+    /// The estimator's readiness warning, once per spell without a valid estimate: which
+    /// criterion fails and its value; and when the estimate becomes valid after a warning.
+    pub fn state(&mut self, s: &State, stamp: Time) -> Option<Log> {
+        let inc = s.header.incarnation;
+        let told = self.estimator.filter(|e| e.0 == inc).is_some_and(|e| e.1);
+        let name = Process::Estimator.name();
+        let tick = s.header.tick;
+        let (now, msg) = match (told, s.ready_warning != 0, s.status) {
+            (false, true, _) => {
+                let (what, unit) = s.not_ready.describe();
+                let text = format!(
+                    "tick {tick}: state not valid for {:.2} s: {what} ({:.4} {unit})",
+                    s.not_ready_s, s.not_ready_value
+                );
+                (true, Some(log(stamp, WARNING, name, text)))
+            }
+            (true, _, EstimateStatus::Valid) => (
+                false,
+                Some(log(stamp, INFO, name, format!("tick {tick}: state valid"))),
+            ),
+            (t, _, _) => (t, None),
+        };
+        self.estimator = Some((inc, now));
+        msg
     }
 
     /// The simulator's end of the run, once.
@@ -225,6 +255,45 @@ mod tests {
             "{}",
             logs[1].message
         );
+    }
+
+    #[test]
+    fn a_readiness_warning_is_told_once_per_spell_with_its_criterion() {
+        let mut ev = Events::default();
+        let state = |tick, warn: bool, valid: bool| State {
+            header: Header {
+                tick,
+                incarnation: 5,
+                ..Header::default()
+            },
+            status: if valid {
+                EstimateStatus::Valid
+            } else {
+                EstimateStatus::Initialising
+            },
+            not_ready: if valid {
+                shm_types::NotReady::None
+            } else {
+                shm_types::NotReady::Spread
+            },
+            not_ready_value: if valid { 0.0 } else { 0.31 },
+            not_ready_s: 0.01 * tick as f64,
+            ready_warning: u32::from(warn),
+            ..State::default()
+        };
+        let logs: Vec<Log> = [(50, false, false), (101, true, false), (102, true, false)]
+            .into_iter()
+            .chain([(150, false, true), (151, false, true)])
+            .filter_map(|(t, w, v)| ev.state(&state(t, w, v), Time::from_ns(0)))
+            .collect();
+        assert_eq!(logs.len(), 2, "{logs:?}");
+        assert_eq!(logs[0].level, WARNING);
+        assert!(
+            logs[0].message.contains("specific force spread") && logs[0].message.contains("0.3100"),
+            "{}",
+            logs[0].message
+        );
+        assert!(logs[1].message.contains("state valid"));
     }
 
     #[test]

@@ -184,8 +184,12 @@ impl View {
         }
     }
 
-    /// The estimate: the estimated tree (when due, once a truth has arrived).
+    /// The estimate: the estimated tree (when due, once a truth has arrived) and the
+    /// readiness warning.
     pub fn state(&mut self, s: &State, stamp_ns: u64, out: &mut Vec<Message>) {
+        if let Some(l) = self.events.state(s, Time::from_ns(stamp_ns)) {
+            out.push(Message::new(LOG, &l));
+        }
         if let Some(truth) = self.truth.filter(|_| self.due(s.header.tick)) {
             let tree = frames::estimate(
                 &self.geometry,

@@ -435,7 +435,7 @@ mod tests {
             valid: sensor_valid::ALL,
             rejected_wheels: 0,
             status: EstimateStatus::Valid,
-            reserved: 0,
+            ..State::default()
         }
     }
 

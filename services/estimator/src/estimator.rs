@@ -4,14 +4,14 @@ use crate::attitude::{AttitudeFilter, G};
 use crate::contact::{contact_angle, robust_contact_vector, tactile_load};
 use crate::inputs::{sample_dt, valid_channels};
 use crate::kinematics::{Carrier, Geometry, Motion};
-use crate::readiness::{Readiness, Sample};
+use crate::readiness::{ImuNoise, Readiness, Sample};
 use crate::speed::{Consensus, SpeedFilter, gate, odometry_consensus};
 use rover_config::LaunchConfig;
-use shm_types::wrap_pi;
 use shm_types::{
     ContactSource, EstimateStatus, Header, Sensors, State, TACTILE_SENSORS, WHEELS, Wheel,
     sensor_valid,
 };
+use shm_types::{finite_or, wrap_pi};
 use std::f64::consts::TAU;
 
 /// Link rates beyond this (rad/s) are glitches of the angle sensors, not motion.
@@ -76,6 +76,10 @@ pub struct Estimator {
     consensus: Option<Consensus>,
     gate_misses: u32,
     readiness: Readiness,
+    /// Time without a valid estimate (s) after which the state carries its warning.
+    ready_warn_s: f64,
+    /// Time since the estimate was last valid (s).
+    not_ready_s: f64,
 }
 
 impl Estimator {
@@ -102,7 +106,15 @@ impl Estimator {
             wheel_speeds: [None; WHEELS],
             consensus: None,
             gate_misses: 0,
-            readiness: Readiness::new(e.settle_samples),
+            readiness: Readiness::new(
+                e.settle_samples,
+                ImuNoise {
+                    accel_sigma: finite_or(cfg.sensors.accel_noise, 0.0).max(0.0),
+                    accel_lsb: finite_or(cfg.sensors.accel_lsb, 0.0).max(0.0),
+                },
+            ),
+            ready_warn_s: finite_or(e.ready_warn_s, 1.0).max(0.0),
+            not_ready_s: 0.0,
         }
     }
 
@@ -152,8 +164,13 @@ impl Estimator {
             gyro,
             odometry: self.consensus.map(|c| c.speed),
             quantum,
+            dt,
         };
         let speed = self.update_readiness(&sample, speed);
+        self.not_ready_s = match self.readiness.status() {
+            EstimateStatus::Valid => 0.0,
+            EstimateStatus::Initialising => self.not_ready_s + dt,
+        };
         self.write_state(s, valid, speed, gated, out);
     }
 
@@ -370,6 +387,15 @@ impl Estimator {
         out.valid = valid;
         out.rejected_wheels = self.consensus.map_or(gated, |c| c.rejected).count_ones();
         out.status = self.readiness.status();
+        let verdict = self.readiness.verdict();
+        out.not_ready = verdict.criterion;
+        out.not_ready_value = if verdict.value.is_finite() {
+            verdict.value
+        } else {
+            f64::MAX
+        };
+        out.not_ready_s = self.not_ready_s;
+        out.ready_warning = u32::from(self.not_ready_s > self.ready_warn_s);
         out.reserved = 0;
     }
 }

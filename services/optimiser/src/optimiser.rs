@@ -521,7 +521,7 @@ mod tests {
             valid: shm_types::sensor_valid::ALL,
             rejected_wheels: 0,
             status: shm_types::EstimateStatus::Valid,
-            reserved: 0,
+            ..State::default()
         };
         let t = opt.solve_sample(header, &state);
         assert_eq!(t.header.tick, 7);

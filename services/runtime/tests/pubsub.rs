@@ -20,7 +20,7 @@ fn state(tick: u64) -> State {
         valid: 0,
         rejected_wheels: 0,
         status: shm_types::EstimateStatus::Valid,
-        reserved: 0,
+        ..Default::default()
     }
 }
 

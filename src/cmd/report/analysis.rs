@@ -5,7 +5,7 @@ use super::model::*;
 use super::read::{Loaded, OtherChannel};
 use crate::cmd::compare::InOrder;
 use recorder::{TickReport, Trace, chain_latencies_us, hop_latencies_us};
-use shm_types::{ALL_TOPICS, HW_MOTORS, SIM_TRUTH, TORQUES, WHEEL_CMD, WHEEL_NAMES};
+use shm_types::{ALL_TOPICS, HW_MOTORS, SIM_TRUTH, STATE, TORQUES, WHEEL_CMD, WHEEL_NAMES};
 use std::collections::BTreeMap;
 
 /// The report of `loaded`, its µ compared with `friction` when given.
@@ -32,6 +32,7 @@ pub fn analyse(loaded: &Loaded, friction: Option<f64>) -> Report {
         other_channels: loaded.other.iter().map(other_channel).collect(),
         optimiser: optimiser(trace, friction, friction_source),
         controller: status_counts(trace, WHEEL_CMD.name, "status"),
+        readiness: readiness(trace),
         driver: driver_counts(trace),
         slip: slip(trace),
         latency: latency(trace),
@@ -169,6 +170,47 @@ fn status_counts(trace: &Trace, topic: &str, key: &str) -> StatusCounts {
             .map(|(_, n)| n)
             .sum(),
         status_ticks,
+    }
+}
+
+/// The estimate's readiness from `rover/state`: the first valid tick, and a warning where a
+/// spell without a valid state first carries `ready_warning` (once per spell).
+fn readiness(trace: &Trace) -> Readiness {
+    let states = trace.messages(STATE.name);
+    let valid = |m: &serde_json::Value| m["status"].as_str() == Some("Valid");
+    let mut warnings = Vec::new();
+    let mut warned = false;
+    for m in states {
+        let v = &m.value;
+        if valid(v) {
+            warned = false;
+            continue;
+        }
+        if warned || v["ready_warning"].as_u64().unwrap_or(0) == 0 {
+            continue;
+        }
+        warned = true;
+        let criterion = shm_types::NotReady::ALL
+            .into_iter()
+            .find(|n| serde_json::to_value(n).ok().as_ref() == Some(&v["not_ready"]))
+            .unwrap_or_default();
+        let (what, unit) = criterion.describe();
+        warnings.push(ReadinessWarning {
+            tick: v["header"]["tick"].as_u64().unwrap_or(0),
+            not_valid_s: v["not_ready_s"].as_f64().unwrap_or(f64::NAN),
+            criterion: what.to_owned(),
+            value: v["not_ready_value"].as_f64().unwrap_or(f64::NAN),
+            unit: unit.to_owned(),
+        });
+    }
+    Readiness {
+        ticks: states.len(),
+        not_valid_ticks: states.iter().filter(|m| !valid(&m.value)).count(),
+        first_valid_tick: states
+            .iter()
+            .find(|m| valid(&m.value))
+            .and_then(|m| m.value["header"]["tick"].as_u64()),
+        warnings,
     }
 }
 

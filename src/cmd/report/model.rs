@@ -51,6 +51,8 @@ pub struct Report {
     pub optimiser: Optimiser,
     /// The controller's command status per tick (`rover/wheel_cmd`).
     pub controller: StatusCounts,
+    /// The estimator's readiness.
+    pub readiness: Readiness,
     /// The motor driver's state per tick (`rover/hw/motors`).
     pub driver: DriverCounts,
     /// Slip from the last ground-truth sample (`sim/truth`), `None` without one.
@@ -154,6 +156,34 @@ pub struct StatusCounts {
     pub not_normal_ticks: usize,
     /// Ticks per status.
     pub status_ticks: BTreeMap<String, usize>,
+}
+
+/// How the estimate became valid, and every warning of a long spell without one.
+#[derive(Debug, Clone, Serialize)]
+pub struct Readiness {
+    /// `rover/state` messages.
+    pub ticks: usize,
+    /// Ticks whose state is not valid.
+    pub not_valid_ticks: usize,
+    /// The first tick with a valid state.
+    pub first_valid_tick: Option<u64>,
+    /// Each warning: the estimate not valid for longer than `estimator.ready_warn_s`.
+    pub warnings: Vec<ReadinessWarning>,
+}
+
+/// One readiness warning: when, for how long, and the criterion that failed.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReadinessWarning {
+    /// The tick the warning was raised.
+    pub tick: u64,
+    /// Time without a valid state by then (s).
+    pub not_valid_s: f64,
+    /// The failing criterion, as a person reads it.
+    pub criterion: String,
+    /// Its value.
+    pub value: f64,
+    /// The unit of the value.
+    pub unit: String,
 }
 
 /// Messages per driver state.

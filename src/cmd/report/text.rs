@@ -224,6 +224,26 @@ fn commands(s: &mut String, r: &Report) {
         }
     };
     labelled(s, "controller", controller);
+    let e = &r.readiness;
+    let readiness = match (e.ticks, e.first_valid_tick) {
+        (0, _) => "no state samples".to_owned(),
+        (n, None) => format!("never valid in {n} ticks"),
+        (n, Some(t)) => format!(
+            "valid from tick {t}; {} of {n} ticks not valid",
+            e.not_valid_ticks
+        ),
+    };
+    labelled(s, "estimator", readiness);
+    for w in &e.warnings {
+        labelled(
+            s,
+            "readiness warning",
+            format!(
+                "tick {}: not valid for {:.2} s: {} ({:.4} {})",
+                w.tick, w.not_valid_s, w.criterion, w.value, w.unit
+            ),
+        );
+    }
     let d = &r.driver;
     let driver = match d.ticks {
         0 => "no driver samples".to_owned(),
