@@ -10,11 +10,11 @@
 mod common;
 
 use common::TempDir;
+use common::terrain::{egg_box, sine_profile};
 use optimiser::{RoverModel, RoverState};
 use rover_config::{LaunchConfig, TerrainKind};
 use shm_types::{HwMotors, HwSensors, SimTruth, WHEELS};
 use simulator::{GRAVITY, Simulator};
-use std::path::Path;
 
 /// Largest RMS of the body's true lateral speed at rest (m/s).
 const LATERAL_RMS_MPS: f64 = 0.001;
@@ -27,17 +27,6 @@ const ALTERNATION_SHARE: f64 = 0.05;
 /// Largest difference between a wheel's normal force and the model's, as a fraction of the
 /// rover's weight (`rover validate-model`'s bound).
 const NORMAL_FRAC: f64 = 0.05;
-
-/// A sine profile z = a·sin(2π(x/λ + phase)) from x = −1 to 4 m, in 1 cm steps.
-fn sine_profile(path: &Path, amplitude: f64, wavelength: f64, phase: f64) {
-    let mut s = String::from("x,z\n");
-    for i in 0..=500 {
-        let x = -1.0 + 0.01 * f64::from(i);
-        let z = amplitude * (std::f64::consts::TAU * (x / wavelength + phase)).sin();
-        s.push_str(&format!("{x:.4},{z:.6}\n"));
-    }
-    std::fs::write(path, s).unwrap();
-}
 
 /// What a braked rover did over its window at rest.
 struct Rest {
@@ -195,32 +184,6 @@ fn a_braked_rover_on_sine_profiles_of_any_phase_is_at_rest() {
         modelled * 2 > cases,
         "the model applied to {modelled} of {cases} poses"
     );
-}
-
-/// An egg-box heightmap z = a·sin(2π(x/λx + phase))·cos(2πy/λy) over x, y ∈ [−1, 3] × [−1, 1] m
-/// at `terrain.spacing_m` (rows along y, the first at `terrain.origin_m`).
-fn egg_box(path: &Path, cfg: &LaunchConfig, phase: f64) {
-    let d = cfg.terrain.spacing_m;
-    let [x0, y0] = cfg.terrain.origin_m;
-    let (nx, ny) = (
-        (4.0 / d).round() as usize + 1,
-        (2.0 / d).round() as usize + 1,
-    );
-    let tau = std::f64::consts::TAU;
-    let mut s = String::new();
-    for j in 0..ny {
-        let y = y0 + d * j as f64;
-        let row: Vec<String> = (0..nx)
-            .map(|i| {
-                let x = x0 + d * i as f64;
-                let z = 0.02 * (tau * (x / 0.6 + phase)).sin() * (tau * y / 0.8).cos();
-                format!("{z:.6}")
-            })
-            .collect();
-        s.push_str(&row.join(","));
-        s.push('\n');
-    }
-    std::fs::write(path, s).unwrap();
 }
 
 #[test]
