@@ -44,6 +44,7 @@ fn a_campaign_runs_every_combination_resumes_and_recomputes_the_same() {
     let (ok, stdout, stderr) = common::campaign::run(&[s, "--out", o, "--quiet"], e);
     assert!(ok, "{stdout}\n{stderr}");
     assert!(stdout.contains("12 runs (0 done, 12 to run)"), "{stdout}");
+    assert!(stdout.contains("every run finished"), "{stdout}");
 
     let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
     let mut lines = csv.lines();
@@ -164,4 +165,73 @@ fn a_bad_campaign_file_is_refused_naming_its_key() {
     assert!(stderr.contains("unknown kind `type3`"), "{stderr}");
     assert!(stderr.contains("bad.toml"), "{stderr}");
     assert!(!dir.join("o").join("runs.csv").exists());
+}
+
+#[test]
+fn runs_that_do_not_finish_are_listed_and_named_in_their_warnings() {
+    let dir = common::TempDir::new("test-campaign-unfinished");
+    let p = dir.join("short.toml");
+    std::fs::write(
+        &p,
+        "[campaign]\nmodes = [\"torque\", \"speed\"]\nfrictions = [0.7]\nreplicates = 1\n\
+         distance_m = 2.0\nset = [\"stack.duration_s=1\"]\n[[campaign.terrain]]\n\
+         kind = \"type1\"\nseeds = [1]\n",
+    )
+    .unwrap();
+    let (ok, stdout, stderr) = common::campaign::run(
+        &[
+            p.to_str().unwrap(),
+            "--out",
+            dir.join("o").to_str().unwrap(),
+            "--quiet",
+        ],
+        Duration::from_secs(60),
+    );
+    // The process logs the launcher keeps of a run that did not finish.
+    for line in stderr.lines() {
+        if let Some((_, kept)) = line.split_once("process logs kept in ") {
+            let _ = std::fs::remove_dir_all(kept.trim());
+        }
+    }
+    assert!(ok, "{stdout}\n{stderr}");
+    let listing: Vec<&str> = stdout
+        .lines()
+        .skip_while(|l| !l.starts_with("2 of 2 runs did not finish:"))
+        .skip(1)
+        .take(3)
+        .collect();
+    assert_eq!(listing.len(), 3, "{stdout}");
+    let header: Vec<&str> = listing[0].split_whitespace().collect();
+    assert_eq!(
+        header,
+        [
+            "terrain",
+            "seed",
+            "friction",
+            "mode",
+            "replicate",
+            "outcome",
+            "distance",
+            "(m)"
+        ],
+        "{stdout}"
+    );
+    for (line, mode) in listing[1..].iter().zip(["torque", "speed"]) {
+        let cells: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(
+            cells[..7],
+            ["type1", "1", "0.7", mode, "1", "time", "limit"],
+            "{stdout}"
+        );
+        // Right-aligned under its header.
+        assert_eq!(line.len(), listing[0].len(), "{stdout}");
+    }
+    for id in ["type1-s1-mu0.7-r1-torque", "type1-s1-mu0.7-r1-speed"] {
+        assert!(
+            stderr
+                .lines()
+                .any(|l| l.contains(id) && l.contains("time_limit")),
+            "no warning names {id}:\n{stderr}"
+        );
+    }
 }

@@ -165,12 +165,18 @@ pub fn compare(base: &LaunchConfig, modes: &[ControllerMode], jobs: usize) -> Re
 /// The comparison of the modes' summaries, every table in their order.
 fn tabulate(modes: InOrder<Summary>) -> Comparison {
     let mut apart = Vec::new();
+    let mut far = Vec::new();
     for (i, (a, sa)) in modes.0.iter().enumerate() {
         for (b, sb) in &modes.0[i + 1..] {
             let (pa, pb) = (sa.final_position_m, sb.final_position_m);
             let d = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2) + (pa[2] - pb[2]).powi(2))
                 .sqrt();
-            apart.push((format!("{a}-{b}"), d));
+            if d >= 0.1 {
+                far.push(format!(
+                    "final positions of {a} and {b} {d:.3} m apart (more than 0.1 m)"
+                ));
+            }
+            apart.push((pair_key(a, b), d));
         }
     }
     let apart = InOrder(apart);
@@ -179,7 +185,7 @@ fn tabulate(modes: InOrder<Summary>) -> Comparison {
         for (name, s) in modes.iter() {
             if name != "torque" && s.total_slip_m > 0.0 {
                 reduction.push((
-                    format!("vs_{name}"),
+                    reduction_key(name),
                     100.0 * (s.total_slip_m - t.total_slip_m) / s.total_slip_m,
                 ));
             }
@@ -197,12 +203,7 @@ fn tabulate(modes: InOrder<Summary>) -> Comparison {
             )
         })
         .collect();
-    invalid_because.extend(
-        apart
-            .iter()
-            .filter(|(_, d)| **d >= 0.1)
-            .map(|(pair, d)| format!("final positions {pair} {d:.3} m apart (more than 0.1 m)")),
-    );
+    invalid_because.extend(far);
     Comparison {
         modes,
         final_distance_apart_m: apart,
@@ -212,52 +213,110 @@ fn tabulate(modes: InOrder<Summary>) -> Comparison {
     }
 }
 
-/// The side-by-side table, one column per mode in the order of `--modes`.
-pub fn render(c: &Comparison) -> String {
-    let mut s = String::new();
-    let row = |s: &mut String, label: &str, f: &dyn Fn(&Summary) -> String| {
-        s.push_str(&format!("{label:<22}"));
-        for (_, m) in c.modes.iter() {
-            s.push_str(&format!("{:>14}", f(m)));
+/// How a cell sits in its column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Align {
+    /// Against the column's left edge (names, words).
+    Left,
+    /// Against the column's right edge (numbers).
+    Right,
+}
+
+/// Space between two columns.
+pub const COLUMN_GAP: &str = "  ";
+
+/// `rows` laid out as columns: each column as wide as its widest cell (in characters),
+/// [`COLUMN_GAP`] between columns, cells aligned by `align` (columns past its end are
+/// right-aligned), a missing cell left blank, and no space at the end of a line.
+pub fn layout(rows: &[Vec<String>], align: &[Align]) -> String {
+    let n = rows.iter().map(Vec::len).max().unwrap_or(0);
+    let mut widths = vec![0; n];
+    for row in rows {
+        for (w, cell) in widths.iter_mut().zip(row) {
+            *w = (*w).max(cell.chars().count());
         }
-        s.push('\n');
-    };
-    s.push_str(&format!("{:<22}", ""));
-    for n in c.modes.names() {
-        s.push_str(&format!("{n:>14}"));
     }
-    s.push('\n');
-    row(&mut s, "outcome", &|m| m.outcome.as_str().to_string());
-    row(&mut s, "total slip S (m)", &|m| {
-        format!("{:.4}", m.total_slip_m)
-    });
+    let mut s = String::new();
+    for row in rows {
+        let mut line = String::new();
+        for (i, &w) in widths.iter().enumerate() {
+            if i > 0 {
+                line.push_str(COLUMN_GAP);
+            }
+            let cell = row.get(i).map_or("", String::as_str);
+            match align.get(i).copied().unwrap_or(Align::Right) {
+                Align::Left => line.push_str(&format!("{cell:<w$}")),
+                Align::Right => line.push_str(&format!("{cell:>w$}")),
+            }
+        }
+        s.push_str(line.trim_end());
+        s.push('\n');
+    }
+    s
+}
+
+/// Every pair of `names` (each with every later one), in order.
+fn pairs<'a>(names: &[&'a str]) -> Vec<(&'a str, &'a str)> {
+    let mut out = Vec::new();
+    for (i, a) in names.iter().enumerate() {
+        for b in &names[i + 1..] {
+            out.push((*a, *b));
+        }
+    }
+    out
+}
+
+/// The key of a pair in [`Comparison::final_distance_apart_m`].
+fn pair_key(a: &str, b: &str) -> String {
+    format!("{a}-{b}")
+}
+
+/// The key of a mode in [`Comparison::slip_reduction_pct`].
+fn reduction_key(mode: &str) -> String {
+    format!("vs_{mode}")
+}
+
+/// The side-by-side table, one column per mode in the order of `--modes`, then the distances
+/// apart, the slip reductions and whether the comparison is valid.
+pub fn render(c: &Comparison) -> String {
+    let mut rows: Vec<Vec<String>> = Vec::new();
+    let mut header = vec![String::new()];
+    header.extend(c.modes.names().map(str::to_string));
+    rows.push(header);
+    let mut row = |label: &str, f: &dyn Fn(&Summary) -> String| {
+        let mut r = vec![label.to_string()];
+        r.extend(c.modes.iter().map(|(_, m)| f(m)));
+        rows.push(r);
+    };
+    row("outcome", &|m| m.outcome.as_str().to_string());
+    row("total slip S (m)", &|m| format!("{:.4}", m.total_slip_m));
     for (i, w) in WHEEL_NAMES.iter().enumerate() {
-        row(&mut s, &format!("  slip {w} (m)"), &|m| {
+        row(&format!("  slip {w} (m)"), &|m| {
             format!("{:.4}", m.wheel_slip_m[i])
         });
     }
-    row(&mut s, "distance (m)", &|m| format!("{:.3}", m.distance_m));
-    row(&mut s, "time (s)", &|m| format!("{:.2}", m.duration_s));
-    row(&mut s, "final x (m)", &|m| {
-        format!("{:.3}", m.final_position_m[0])
-    });
-    row(&mut s, "final y (m)", &|m| {
-        format!("{:.3}", m.final_position_m[1])
-    });
-    row(&mut s, "final z (m)", &|m| {
-        format!("{:.3}", m.final_position_m[2])
-    });
+    row("distance (m)", &|m| format!("{:.3}", m.distance_m));
+    row("time (s)", &|m| format!("{:.2}", m.duration_s));
+    row("final x (m)", &|m| format!("{:.3}", m.final_position_m[0]));
+    row("final y (m)", &|m| format!("{:.3}", m.final_position_m[1]));
+    row("final z (m)", &|m| format!("{:.3}", m.final_position_m[2]));
     let opt = |v: Option<f64>| v.map_or("-".into(), |x| format!("{x:.3}"));
-    row(&mut s, "mean |M| (N·m)", &|m| opt(m.mean_abs_torque_nm));
-    row(&mut s, "peak |M| (N·m)", &|m| opt(m.peak_abs_torque_nm));
-    row(&mut s, "energy (J)", &|m| {
-        format!("{:.2}", m.motor_energy_j)
-    });
-    for (pair, d) in c.final_distance_apart_m.iter() {
-        s.push_str(&format!("final positions {pair} apart: {d:.3} m\n"));
+    row("mean |M| (N·m)", &|m| opt(m.mean_abs_torque_nm));
+    row("peak |M| (N·m)", &|m| opt(m.peak_abs_torque_nm));
+    row("energy (J)", &|m| format!("{:.2}", m.motor_energy_j));
+    let mut s = layout(&rows, &[Align::Left]);
+    let names: Vec<&str> = c.modes.names().collect();
+    for (a, b) in pairs(&names) {
+        if let Some(d) = c.final_distance_apart_m.get(&pair_key(a, b)) {
+            s.push_str(&format!("final positions of {a} and {b}: {d:.3} m apart\n"));
+        }
     }
-    for (k, v) in c.slip_reduction_pct.iter() {
-        s.push_str(&format!("slip reduction by torque control {k}: {v:.1} %\n"));
+    for name in &names {
+        if let Some(v) = c.slip_reduction_pct.get(&reduction_key(name)) {
+            s.push_str(&format!(
+                "slip reduction by torque control against {name}: {v:.1} %\n"
+            ));
+        }
     }
     if c.valid {
         s.push_str("valid: every mode finished, all final positions within 0.1 m\n");
@@ -385,14 +444,102 @@ mod tests {
             "{table}"
         );
         let pos = |s: &str| table.find(s).unwrap_or_else(|| panic!("{s}: {table}"));
-        assert!(pos("torque-speed-sync apart") < pos("torque-speed apart"));
-        assert!(pos("torque-speed apart") < pos("speed-sync-speed apart"));
-        assert!(pos("vs_speed-sync") < pos("vs_speed:"), "{table}");
+        assert!(pos("of torque and speed-sync:") < pos("of torque and speed:"));
+        assert!(pos("of torque and speed:") < pos("of speed-sync and speed:"));
+        assert!(
+            pos("against speed-sync:") < pos("against speed:"),
+            "{table}"
+        );
+        assert!(!table.contains("vs_"), "{table}");
         // The JSON keeps that order too.
         let json = serde_json::to_string(&c).unwrap();
         let at = |s: &str| json.find(s).unwrap_or_else(|| panic!("{s}: {json}"));
         assert!(at("\"torque\":{") < at("\"speed-sync\":{"));
         assert!(at("\"speed-sync\":{") < at("\"speed\":{"));
         assert!(c.valid, "{:?}", c.invalid_because);
+    }
+
+    /// The cells of a table line: (first, last) character positions of each run of text
+    /// between gaps of two or more spaces.
+    fn cells(line: &str) -> Vec<(usize, usize)> {
+        let chars: Vec<char> = line.chars().collect();
+        let gap = |i: usize| chars[i] == ' ' && chars.get(i + 1).is_none_or(|c| *c == ' ');
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i < chars.len() {
+            if chars[i] == ' ' {
+                i += 1;
+                continue;
+            }
+            let start = i;
+            while i < chars.len() && !gap(i) {
+                i += 1;
+            }
+            out.push((start, i - 1));
+        }
+        out
+    }
+
+    #[test]
+    fn layout_aligns_every_column_two_spaces_apart() {
+        let rows = vec![
+            vec!["".to_string(), "a".into(), "speed-kinematic-limited".into()],
+            vec!["label".to_string(), "12345.678".into(), "1".into()],
+            vec!["a longer label".to_string(), "-".into()],
+        ];
+        let right = [
+            "                        a  speed-kinematic-limited",
+            "label           12345.678                        1",
+            "a longer label          -",
+        ];
+        assert_eq!(
+            layout(&rows, &[Align::Left]),
+            right.map(|l| format!("{l}\n")).concat()
+        );
+        let left = layout(&rows, &[Align::Left, Align::Left, Align::Left]);
+        assert!(
+            left.starts_with("                a          speed-kinematic-limited\n"),
+            "{left}"
+        );
+        assert_eq!(layout(&[], &[]), "");
+    }
+
+    #[test]
+    fn columns_line_up_under_their_headers_for_short_and_long_mode_names() {
+        let short = ["torque", "speed"];
+        let long = [
+            "torque",
+            "torque-equal",
+            "speed",
+            "speed-sync",
+            "speed-kinematic",
+            "speed-kinematic-limited",
+            "traction",
+        ];
+        for names in [&short[..], &long[..]] {
+            let mut modes: Vec<(String, Summary)> = names
+                .iter()
+                .enumerate()
+                .map(|(i, n)| (n.to_string(), summary(n, 0.1 + i as f64, 1.0)))
+                .collect();
+            // A value wider than its header.
+            modes[1].1.outcome = Outcome::TimeLimit;
+            modes[1].1.total_slip_m = 12345.678;
+            let table = render(&tabulate(InOrder(modes)));
+            let lines: Vec<&str> = table.lines().take(17).collect();
+            let header = cells(lines[0]);
+            assert_eq!(header.len(), names.len(), "{table}");
+            for line in &lines[1..] {
+                let row = cells(line);
+                assert_eq!(row.len(), names.len() + 1, "{line:?} in\n{table}");
+                assert!(row[0].1 + 2 < header[0].0, "{line:?} in\n{table}");
+                let ends: Vec<usize> = row[1..].iter().map(|c| c.1).collect();
+                let header_ends: Vec<usize> = header.iter().map(|c| c.1).collect();
+                assert_eq!(ends, header_ends, "{line:?} in\n{table}");
+            }
+            for (a, b) in header.iter().zip(&header[1..]) {
+                assert!(b.0 >= a.1 + 3, "headers run together:\n{table}");
+            }
+        }
     }
 }

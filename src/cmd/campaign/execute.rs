@@ -147,7 +147,10 @@ pub fn execute(
                     let i = next.fetch_add(1, Ordering::SeqCst);
                     let Some(run) = pending.get(i) else { break };
                     let prefix = format!("cp{token}_{i}");
+                    // Every message of the launcher about this run names it.
+                    let span = tracing::error_span!("run", id = %run.id).entered();
                     let outcome = run_one(base, run, &prefix, dir);
+                    drop(span);
                     let mut r = result.lock().unwrap_or_else(|e| e.into_inner());
                     match outcome {
                         Ok(Some(o)) => {

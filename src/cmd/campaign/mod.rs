@@ -163,6 +163,11 @@ pub fn run(args: &CampaignArgs) -> Result<()> {
         plan.len()
     )?;
     outln!("{}", stats_table(&st))?;
+    match not_finished(&rows) {
+        Some(table) => outln!("{table}")?,
+        None if !rows.is_empty() => outln!("every run finished")?,
+        None => {}
+    }
     outln!(
         "wrote {}, {}, {}",
         args.out.join("runs.csv").display(),
@@ -206,6 +211,54 @@ fn stats_table(st: &stats::Stats) -> String {
         ));
     }
     s.trim_end().to_string()
+}
+
+/// The runs of `rows` that did not finish, for people: how many, then one aligned row per run
+/// (terrain, seed, friction, mode, replicate, outcome, distance), in the order of `rows`;
+/// `None` when every run finished.
+fn not_finished(rows: &[RunRow]) -> Option<String> {
+    use crate::cmd::compare::{Align, layout};
+    let unfinished: Vec<&RunRow> = rows
+        .iter()
+        .filter(|r| r.outcome != stats::FINISHED)
+        .collect();
+    if unfinished.is_empty() {
+        return None;
+    }
+    let mut table: Vec<Vec<String>> = vec![
+        [
+            "terrain",
+            "seed",
+            "friction",
+            "mode",
+            "replicate",
+            "outcome",
+            "distance (m)",
+        ]
+        .map(String::from)
+        .to_vec(),
+    ];
+    for r in &unfinished {
+        table.push(vec![
+            r.terrain.clone(),
+            r.seed.to_string(),
+            r.friction.to_string(),
+            r.mode.clone(),
+            r.replicate.to_string(),
+            r.outcome.replace('_', " "),
+            format!("{:.3}", r.distance_m),
+        ]);
+    }
+    let (l, r) = (Align::Left, Align::Right);
+    let mut s = format!(
+        "{} of {} runs did not finish:\n",
+        unfinished.len(),
+        rows.len()
+    );
+    for line in layout(&table, &[l, r, r, l, r, l, r]).lines() {
+        s.push_str(&format!("  {line}\n"));
+    }
+    Some(s.trim_end().to_string())
 }
 
 /// The columns of `runs.csv`, in order.
@@ -275,4 +328,55 @@ pub fn write_csv(path: &Path, rows: &[RunRow]) -> Result<()> {
     let tmp = path.with_extension("csv.part");
     std::fs::write(&tmp, out).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run of `mode` on `terrain` that ended with `outcome` after `distance` m.
+    fn row(terrain: &str, seed: u64, mode: &str, outcome: &str, distance: f64) -> RunRow {
+        RunRow {
+            terrain: terrain.into(),
+            seed,
+            friction: 0.5,
+            mode: mode.into(),
+            replicate: 2,
+            outcome: outcome.into(),
+            total_slip_m: 0.1,
+            slip_front_m: 0.0,
+            slip_left_front_m: 0.0,
+            slip_left_rear_m: 0.0,
+            slip_right_front_m: 0.0,
+            slip_right_rear_m: 0.0,
+            slip_rear_m: 0.0,
+            contact_slip_m: 0.1,
+            distance_m: distance,
+            final_x_m: distance,
+            final_y_m: 0.0,
+            final_z_m: 0.0,
+            duration_s: 20.0,
+            energy_j: 1.0,
+        }
+    }
+
+    #[test]
+    fn the_runs_that_did_not_finish_are_listed_as_an_aligned_table() {
+        let rows = vec![
+            row("type1", 1, "torque", "finished", 2.0),
+            row("type1", 12, "speed-kinematic-limited", "time_limit", 0.5733),
+            row("step_ramp_profile.csv", 0, "speed", "fell_off", 1.25),
+            row("type1", 1, "speed", "finished", 2.0),
+        ];
+        let expected = [
+            "2 of 4 runs did not finish:",
+            "  terrain                seed  friction  mode                     replicate  outcome     distance (m)",
+            "  type1                    12       0.5  speed-kinematic-limited          2  time limit         0.573",
+            "  step_ramp_profile.csv     0       0.5  speed                            2  fell off           1.250",
+        ]
+        .join("\n");
+        assert_eq!(not_finished(&rows).as_deref(), Some(expected.as_str()));
+        assert_eq!(not_finished(&rows[..1]), None);
+        assert_eq!(not_finished(&[]), None);
+    }
 }
