@@ -250,7 +250,7 @@ fn record_hand_values(path: &std::path::Path) -> BTreeMap<&'static str, Expected
         &mut rec,
         &mut exp,
         STATE.name,
-        "rover.State.v2",
+        "rover.State.v3",
         &[hand_state()],
     );
     put(
@@ -537,7 +537,7 @@ fn official_readers_accept_a_finished_file() {
     );
     let mut names: Vec<_> = summary.schemas.values().map(|s| s.name.clone()).collect();
     names.sort();
-    assert_eq!(names, ["rover.SimTruth.v3", "rover.State.v2"]);
+    assert_eq!(names, ["rover.SimTruth.v3", "rover.State.v3"]);
     for ch in summary.channels.values() {
         assert_eq!(ch.message_encoding, "json");
         let schema = ch.schema.as_ref().unwrap();
