@@ -14,7 +14,7 @@
 //! #         contact_source: [shm_types::ContactSource::Nominal; 6], bogie_rad: [0.0; 2],
 //! #         fork_rad: 0.0, roll_rad: 0.0, pitch_rad: 0.0, speed_mps: 0.0,
 //! #         valid: shm_types::sensor_valid::ALL, rejected_wheels: 0,
-//! #         status: shm_types::EstimateStatus::Valid, reserved: 0 }
+//! #         status: shm_types::EstimateStatus::Valid, ..Default::default() }
 //! # }
 //! let mut ctl = controller::Controller::new(&cfg);
 //! let mut cmd = shm_types::WheelCmd::default();
