@@ -116,6 +116,47 @@ fn json_report_agrees_with_the_trace() {
         "{v}"
     );
     assert_eq!(v["latency"]["hops"].as_array().map(Vec::len), Some(6));
+    assert!(
+        v["traction"].is_null(),
+        "no traction section for torque control"
+    );
+}
+
+#[test]
+fn a_traction_run_reports_its_decisions() {
+    let run = flat_run("report_traction", "traction");
+    let out = report(&[run.mcap().as_os_str(), "--json".as_ref()]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is JSON");
+    let t = &v["traction"];
+    let trace = recorder::read_trace(&run.mcap()).unwrap();
+    let cmds = trace.messages(shm_types::WHEEL_CMD.name);
+    assert_eq!(t["ticks"].as_u64(), Some(cmds.len() as u64), "{t}");
+    for w in WHEEL_NAMES {
+        let mu = t["mu_hat_final"][w].as_f64().expect("µ̂ per wheel");
+        assert!(mu > 0.0 && mu <= 5.0, "{w}: {mu}");
+        assert!(t["spin_limited_wheel_ticks"][w].as_u64().is_some(), "{t}");
+    }
+    let min = t["setpoint_scale_min"].as_f64().expect("a set-point scale");
+    assert!(min > 0.0 && min <= 1.0, "{min}");
+    assert_eq!(
+        t["recoveries"].as_u64(),
+        Some(0),
+        "flat ground: never stuck"
+    );
+    let out = report(&[run.mcap().as_os_str()]);
+    let stdout = text(&out.stdout);
+    for want in [
+        "traction control",
+        "traction spin:",
+        "traction capped per wheel:",
+        "traction µ estimate at end:",
+        "traction set-point:",
+        "traction recoveries:",
+        " 0 started;",
+    ] {
+        assert!(stdout.contains(want), "no `{want}` in:\n{stdout}");
+    }
 }
 
 /// The CSV files in `dir`, by name.

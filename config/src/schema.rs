@@ -482,6 +482,10 @@ pub enum ControllerMode {
     SpeedKinematicLimited,
     /// Torque control with equal quasi-static torques Mo (the optimiser's `equal` solver).
     TorqueEqual,
+    /// The stack's own: the paper's Mo plus the velocity PID, with a slip-aware speed estimate,
+    /// per-wheel spin limiting, online µ̂, a feasibility slow-down, heading hold and recovery
+    /// (each switched by its `traction_*` key).
+    Traction,
 }
 
 impl ControllerMode {
@@ -494,17 +498,19 @@ impl ControllerMode {
             Self::SpeedKinematic => "speed-kinematic",
             Self::SpeedKinematicLimited => "speed-kinematic-limited",
             Self::TorqueEqual => "torque-equal",
+            Self::Traction => "traction",
         }
     }
 
     /// Every mode, in the order of the docs.
-    pub const ALL: [ControllerMode; 6] = [
+    pub const ALL: [ControllerMode; 7] = [
         Self::Torque,
         Self::TorqueEqual,
         Self::Speed,
         Self::SpeedSync,
         Self::SpeedKinematic,
         Self::SpeedKinematicLimited,
+        Self::Traction,
     ];
 
     /// The mode of a launch-file name (`torque`, `speed-kinematic`, …).
@@ -530,8 +536,8 @@ impl ControllerMode {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Controller {
-    /// `torque`, `torque-equal`, `speed`, `speed-sync`, `speed-kinematic` or
-    /// `speed-kinematic-limited`.
+    /// `torque`, `torque-equal`, `speed`, `speed-sync`, `speed-kinematic`,
+    /// `speed-kinematic-limited` or `traction`.
     pub mode: ControllerMode,
     /// Desired rover speed Vd (m/s, −1 to 1).
     pub speed_mps: f64,
@@ -583,6 +589,39 @@ pub struct Controller {
     pub kinematic_rate_filter_s: f64,
     /// µ̂ of `speed-kinematic-limited`: each wheel's torque is capped at µ̂·N̂·R (0.01 to 5).
     pub limit_mu: f64,
+    /// Traction: the velocity loop runs on a slip-aware speed estimate (the state's speed, the
+    /// lowest-slip wheel's kinematic speed and the accelerometer) instead of the state's speed.
+    pub traction_speed_estimate: bool,
+    /// Traction: a wheel turning faster than its rolling rate has its torque capped (TCS) and
+    /// the velocity loop stops integrating against the cap.
+    pub traction_spin_limit: bool,
+    /// Traction: µ̂ per wheel is learnt from |T|/N where slip sets in (and where it does not).
+    pub traction_mu_estimate: bool,
+    /// Traction: the speed set-point drops while the optimiser needs more friction than µ̂.
+    pub traction_slowdown: bool,
+    /// Traction: left and right torques differ to hold the heading from the gyro's yaw rate.
+    pub traction_heading_hold: bool,
+    /// Traction: without progress for `stuck_s` the rover backs off and retries slower.
+    pub traction_recovery: bool,
+    /// Traction: slip ratio (ω − ω_roll)/|ω_roll| above which a wheel spins (0.05 to 5).
+    pub traction_spin_slip: f64,
+    /// Traction: rate at which a spin cap rises again once its wheel grips (N·m/s, 0.01 to
+    /// 1000).
+    pub traction_cap_recover_nm_per_s: f64,
+    /// Traction: µ̂ of every wheel before any slip is seen (0.05 to 5).
+    pub traction_mu_init: f64,
+    /// Traction: lowest speed set-point scale of the slow-down and of a retry (0.05 to 1).
+    pub traction_min_scale: f64,
+    /// Traction: heading hold gain (N·m of left/right difference per rad, 0 to 100).
+    pub traction_heading_kp: f64,
+    /// Traction: largest heading correction per side (N·m, 0 to 10).
+    pub traction_heading_max_nm: f64,
+    /// Traction: seconds without progress that count as stuck (0.5 to 600).
+    pub stuck_s: f64,
+    /// Traction: farthest a recovery backs off behind the farthest point reached (m, 0 to 1).
+    pub max_backoff_m: f64,
+    /// Traction: set-point scale of each retry relative to the one before (0.05 to 1).
+    pub traction_retry_scale: f64,
 }
 
 impl Default for Controller {
@@ -610,6 +649,21 @@ impl Default for Controller {
             kinematic_rate_weight_m: 0.005,
             kinematic_rate_filter_s: 0.05,
             limit_mu: 0.7,
+            traction_speed_estimate: true,
+            traction_spin_limit: true,
+            traction_mu_estimate: true,
+            traction_slowdown: true,
+            traction_heading_hold: true,
+            traction_recovery: true,
+            traction_spin_slip: 0.3,
+            traction_cap_recover_nm_per_s: 1.0,
+            traction_mu_init: 1.0,
+            traction_min_scale: 0.3,
+            traction_heading_kp: 2.0,
+            traction_heading_max_nm: 0.3,
+            stuck_s: 3.0,
+            max_backoff_m: 0.1,
+            traction_retry_scale: 0.6,
         }
     }
 }
@@ -1204,6 +1258,45 @@ impl LaunchConfig {
             10.0,
         )?;
         range("controller.limit_mu", c.limit_mu, 0.01, 5.0)?;
+        range(
+            "controller.traction_spin_slip",
+            c.traction_spin_slip,
+            0.05,
+            5.0,
+        )?;
+        range(
+            "controller.traction_cap_recover_nm_per_s",
+            c.traction_cap_recover_nm_per_s,
+            0.01,
+            1000.0,
+        )?;
+        range("controller.traction_mu_init", c.traction_mu_init, 0.05, 5.0)?;
+        range(
+            "controller.traction_min_scale",
+            c.traction_min_scale,
+            0.05,
+            1.0,
+        )?;
+        range(
+            "controller.traction_heading_kp",
+            c.traction_heading_kp,
+            0.0,
+            100.0,
+        )?;
+        range(
+            "controller.traction_heading_max_nm",
+            c.traction_heading_max_nm,
+            0.0,
+            10.0,
+        )?;
+        range("controller.stuck_s", c.stuck_s, 0.5, 600.0)?;
+        range("controller.max_backoff_m", c.max_backoff_m, 0.0, 1.0)?;
+        range(
+            "controller.traction_retry_scale",
+            c.traction_retry_scale,
+            0.05,
+            1.0,
+        )?;
 
         let e = &self.estimator;
         range("estimator.attitude_tau_s", e.attitude_tau_s, 0.001, 100.0)?;

@@ -235,6 +235,21 @@ fn absurd_values_are_rejected_naming_the_key_and_its_range() {
             "[0.1, 100000]",
         ),
         (
+            "[controller]\nmax_backoff_m = 5.0\n",
+            "controller.max_backoff_m",
+            "[0, 1]",
+        ),
+        (
+            "[controller]\ntraction_spin_slip = 0.0\n",
+            "controller.traction_spin_slip",
+            "[0.05, 5]",
+        ),
+        (
+            "[controller]\nstuck_s = 0.1\n",
+            "controller.stuck_s",
+            "[0.5, 600]",
+        ),
+        (
             "[controller]\nstale_ticks = 1000000\n",
             "controller.stale_ticks",
             "[1, 1000]",
@@ -429,4 +444,18 @@ fn an_unreadable_file_states_its_os_error_once() {
     assert_eq!(msg.matches("os error 2").count(), 1, "{msg}");
     // The message states the cause: no separate source to print it again.
     assert!(std::error::Error::source(&err).is_none());
+}
+
+#[test]
+fn every_controller_mode_parses_from_its_own_name() {
+    for m in ControllerMode::ALL {
+        assert_eq!(ControllerMode::parse(m.as_str()), Some(m), "{m:?}");
+    }
+    assert_eq!(
+        ControllerMode::parse("traction"),
+        Some(ControllerMode::Traction)
+    );
+    let cfg = from_str("[controller]\nmode = \"traction\"\n", "t.toml", &[]).unwrap();
+    assert_eq!(cfg.controller.mode, ControllerMode::Traction);
+    assert!(cfg.controller.traction_spin_limit && cfg.controller.traction_recovery);
 }

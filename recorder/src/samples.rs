@@ -161,7 +161,13 @@ pub fn wheel_cmd(tick: u64) -> WheelCmd {
         speed_error_mps: 0.004 * noise(tick, 51),
         wheel_setpoint_rad_s: [1.3333333333333333; WHEELS],
         sync_flags: 0,
-        reserved2: 0,
+        spin_flags: 0,
+        mu_hat: [0.0; WHEELS],
+        setpoint_scale: 1.0,
+        heading_correction_nm: 0.0,
+        speed_estimate_mps: 0.0,
+        recovery: 0,
+        recovery_phase: 0,
     }
 }
 

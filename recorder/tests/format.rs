@@ -120,7 +120,13 @@ fn hand_wheel_cmd(mode: ControlMode, status: CommandStatus) -> WheelCmd {
         speed_error_mps: -0.002,
         wheel_setpoint_rad_s: [4.0 / 3.0; WHEELS],
         sync_flags: 0b10_0001,
-        reserved2: 0,
+        spin_flags: 0,
+        mu_hat: [0.0; WHEELS],
+        setpoint_scale: 1.0,
+        heading_correction_nm: 0.0,
+        speed_estimate_mps: 0.0,
+        recovery: 0,
+        recovery_phase: 0,
     }
 }
 
@@ -264,7 +270,7 @@ fn record_hand_values(path: &std::path::Path) -> BTreeMap<&'static str, Expected
         &mut rec,
         &mut exp,
         WHEEL_CMD.name,
-        "rover.WheelCmd.v3",
+        "rover.WheelCmd.v4",
         &cmds,
     );
     put(

@@ -313,7 +313,7 @@ pub struct Torques {
 /// Controller that produced a wheel command.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("rover.ControlMode.v2")]
+#[type_name("rover.ControlMode.v3")]
 pub enum ControlMode {
     /// Optimal torques plus normal-force-distributed velocity correction (the paper).
     #[default]
@@ -328,6 +328,8 @@ pub enum ControlMode {
     SpeedKinematic = 4,
     /// As `SpeedKinematic`, torques capped at µ̂·N̂·R.
     SpeedKinematicLimited = 5,
+    /// Torque control with spin limiting, online µ̂, slow-down, heading hold and recovery.
+    Traction = 6,
 }
 
 /// Health of a wheel command.
@@ -347,7 +349,7 @@ pub enum CommandStatus {
 /// Wheel torque command of the controller: `rover/wheel_cmd`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("rover.WheelCmd.v3")]
+#[type_name("rover.WheelCmd.v4")]
 pub struct WheelCmd {
     /// Common header.
     pub header: Header,
@@ -359,19 +361,36 @@ pub struct WheelCmd {
     pub torque_nm: [f64; WHEELS],
     /// Quasi-static part Mo (torque mode).
     pub optimal_nm: [f64; WHEELS],
-    /// Correction part Mw (torque mode) or PID output (speed modes).
+    /// Correction part Mw (torque mode; traction mode: with the heading correction, and a wheel
+    /// in the air its brake to the rolling rate) or PID output (speed modes).
     pub correction_nm: [f64; WHEELS],
-    /// Velocity PID output Mc (torque mode).
+    /// Velocity PID output Mc (torque and traction modes).
     pub mc_nm: f64,
     /// Speed error (m/s): the set-point (Vd, ramped when driving starts or resumes) minus Vr, or
     /// in the speed modes minus the wheels' mean speed.
     pub speed_error_mps: f64,
-    /// Per-wheel speed set-points (rad/s, speed modes; nominal in torque mode).
+    /// Per-wheel speed set-points (rad/s, speed modes; nominal in torque mode; in traction mode
+    /// each wheel's rolling rate at the scaled set-point).
     pub wheel_setpoint_rad_s: [f64; WHEELS],
     /// Bit i set: wheel i flagged as deviating by the synchronisation layer.
     pub sync_flags: u32,
-    /// Padding, always 0.
-    pub reserved2: u32,
+    /// Traction mode: bit i set, wheel i spins; bit 8 + i, it stalls; bit 16 + i, its spin cap
+    /// reduced its torque.
+    pub spin_flags: u32,
+    /// Friction estimate µ̂ per wheel (traction mode; 0 in the other modes).
+    pub mu_hat: [f64; WHEELS],
+    /// Factor on the speed set-point from the slow-down and recovery (traction mode; 1
+    /// otherwise).
+    pub setpoint_scale: f64,
+    /// Torque added to the right wheels and taken from the left ones to hold the heading (N·m,
+    /// traction mode).
+    pub heading_correction_nm: f64,
+    /// The speed the velocity loop ran on (m/s): the state's, or traction's slip-aware estimate.
+    pub speed_estimate_mps: f64,
+    /// Recoveries started since the controller started (traction mode).
+    pub recovery: u32,
+    /// Recovery phase: 0 driving, 1 backing off, 2 retrying at a lower set-point.
+    pub recovery_phase: u32,
 }
 
 /// State of the motor driver's safety latch.

@@ -1,9 +1,11 @@
-//! The per-tick controller: the paper's torque control (Fig. 5) or the speed-control baseline.
+//! The per-tick controller: the paper's torque control (Fig. 5), the speed-control baselines or
+//! the traction mode built on the paper's torques.
 
 use crate::distribute::{distribute, normals_usable};
 use crate::joint_rates::JointRates;
 use crate::pid::VelocityPid;
 use crate::sync::{SyncParams, VelocitySync};
+use crate::traction::{RollingMap, Traction, TractionInput, TractionParams, world_yaw_rate};
 use optimiser::{RoverModel, RoverState};
 use rover_config::{ControllerMode, LaunchConfig};
 use shm_types::finite_or;
@@ -25,12 +27,27 @@ pub fn airborne_wheels(state: &State) -> u32 {
         .fold(0, |m, i| m | 1 << i)
 }
 
+/// Standard gravity (m/s²), removed from the accelerometer's forward reading.
+const G: f64 = 9.80665;
+
 /// Wheel rates the speed modes need (from `rover/sensors`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct WheelRates {
     tick: u64,
     origin_ns: u64,
     rate: [Option<f64>; WHEELS],
+}
+
+/// What the torque modes drive on this tick ([`Controller::quasi_static`]).
+struct QuasiStatic<'t> {
+    /// The optimiser's sample, if fresh and usable.
+    usable: Option<&'t Torques>,
+    /// Mo per wheel (0 in the air).
+    mo: [f64; WHEELS],
+    /// The normal forces equation (7) distributes by.
+    normals: [f64; WHEELS],
+    /// Bit i: wheel i in the air.
+    airborne: u32,
 }
 
 /// The wheel controller. One per controller process; call [`update`](Self::update) once per tick.
@@ -63,6 +80,12 @@ pub struct Controller {
     rate_weight: f64,
     /// µ̂ of `speed-kinematic-limited`.
     limit_mu: f64,
+    /// The traction mode's parts.
+    traction: Traction,
+    /// The last accelerometer reading: (tick, specific force along body x in m/s²).
+    accel_x: Option<(u64, f64)>,
+    /// Roll and pitch of the last valid state (rad): the gyro's yaw rate is taken with them.
+    attitude: (f64, f64),
 }
 
 impl Controller {
@@ -96,6 +119,9 @@ impl Controller {
             joints: JointRates::new(finite_or(c.kinematic_rate_filter_s, 0.0), nominal_dt),
             rate_weight: finite_or(c.kinematic_rate_weight_m, 0.005).max(1e-3),
             limit_mu: finite_or(c.limit_mu, 0.7).max(0.0),
+            traction: Traction::new(TractionParams::from_config(cfg), c.kp, c.ki, c.kd),
+            accel_x: None,
+            attitude: (0.0, 0.0),
         }
     }
 
@@ -167,7 +193,9 @@ impl Controller {
         });
     }
 
-    /// [`set_wheel_rates`](Self::set_wheel_rates) from a `rover/sensors` sample.
+    /// [`set_wheel_rates`](Self::set_wheel_rates) from a `rover/sensors` sample; the traction
+    /// mode also takes its accelerometer (the speed estimate) and integrates its gyro (the
+    /// heading).
     pub fn observe_sensors(&mut self, s: &shm_types::Sensors) {
         self.set_wheel_rates(
             s.header.tick,
@@ -175,6 +203,22 @@ impl Controller {
             &s.wheel_rate_rad_s,
             s.valid,
         );
+        if self.mode != ControllerMode::Traction {
+            return;
+        }
+        let accel = s.accel_mps2[0];
+        self.accel_x = (s.valid & sensor_valid::ACCEL != 0 && accel.is_finite())
+            .then_some((s.header.tick, accel));
+        if s.valid & sensor_valid::GYRO != 0 {
+            let (roll, pitch) = self.attitude;
+            let rate = world_yaw_rate(&s.gyro_rad_s, roll, pitch);
+            self.traction.observe_yaw_rate(rate, s.dt_s);
+        }
+    }
+
+    /// The traction mode's parts, e.g. to read its velocity loop.
+    pub fn traction(&self) -> &Traction {
+        &self.traction
     }
 
     /// One control tick: `state` (the latest `rover/state`), `torques` (the latest
@@ -217,12 +261,17 @@ impl Controller {
         out.speed_error_mps = 0.0;
         out.wheel_setpoint_rad_s = [self.vd / self.radius; WHEELS];
         out.mode = control_mode(self.mode);
+        out.setpoint_scale = 1.0;
+        out.speed_estimate_mps = finite_or(state.speed_mps, 0.0);
         let target = if self.mode.is_speed() {
             if self.mode.is_kinematic() {
                 self.joints.observe(state);
             }
             let state = state_ok.then_some(state);
             self.speed_mode(state, torques, tick, loop_dt, out)
+        } else if self.mode == ControllerMode::Traction {
+            self.joints.observe(state);
+            self.traction_mode(state, state_ok, torques, tick, loop_dt, out)
         } else {
             self.torque_mode(state, state_ok, torques, tick, loop_dt, out)
         };
@@ -244,16 +293,15 @@ impl Controller {
         out.torque_nm = self.prev;
     }
 
-    /// Mo + (N_i/N_m)·Mc; returns the unsaturated target torques.
-    fn torque_mode(
-        &mut self,
+    /// The optimiser's sample if fresh and usable, Mo and the normal forces of equation (7)
+    /// for this tick, and the wheels in the air. Without a usable sample (`Degraded`): no
+    /// quasi-static part, and an equal split of the correction.
+    fn quasi_static<'t>(
+        &self,
         state: &State,
-        state_ok: bool,
-        torques: Option<&Torques>,
+        torques: Option<&'t Torques>,
         tick: u64,
-        dt: f64,
-        out: &mut WheelCmd,
-    ) -> [f64; WHEELS] {
+    ) -> QuasiStatic<'t> {
         let usable = torques.filter(|t| {
             is_fresh(t.header.tick, tick, self.stale_ticks)
                 && !matches!(t.status, SolveStatus::Degenerate | SolveStatus::BadInput)
@@ -261,7 +309,6 @@ impl Controller {
         });
         let (mut mo, mut normals) = match usable {
             Some(t) => (t.torque_nm, t.normal_n),
-            // Degraded: no quasi-static part, and an equal split of the correction.
             None => ([0.0; WHEELS], [f64::NAN; WHEELS]),
         };
         // A wheel whose tactile array says it touches nothing cannot transmit torque: it gets
@@ -278,6 +325,30 @@ impl Controller {
                 normals = std::array::from_fn(|i| f64::from(u8::from(airborne & (1 << i) == 0)));
             }
         }
+        QuasiStatic {
+            usable,
+            mo,
+            normals,
+            airborne,
+        }
+    }
+
+    /// Mo + (N_i/N_m)·Mc; returns the unsaturated target torques.
+    fn torque_mode(
+        &mut self,
+        state: &State,
+        state_ok: bool,
+        torques: Option<&Torques>,
+        tick: u64,
+        dt: f64,
+        out: &mut WheelCmd,
+    ) -> [f64; WHEELS] {
+        let QuasiStatic {
+            usable,
+            mo,
+            normals,
+            airborne,
+        } = self.quasi_static(state, torques, tick);
         out.optimal_nm = mo;
         if !state_ok {
             self.velocity.forget_measurement();
@@ -304,6 +375,73 @@ impl Controller {
         out.mc_nm = mc;
         out.correction_nm = mw;
         std::array::from_fn(|i| mo[i] + mw[i])
+    }
+
+    /// The traction mode: torque mode's inputs and rules (Mo, the wheels in the air, `Hold`
+    /// without a valid, fresh state, `Degraded` without a usable optimiser sample) with the
+    /// parts of [`Traction`] on top; returns the unsaturated target torques.
+    fn traction_mode(
+        &mut self,
+        state: &State,
+        state_ok: bool,
+        torques: Option<&Torques>,
+        tick: u64,
+        dt: f64,
+        out: &mut WheelCmd,
+    ) -> [f64; WHEELS] {
+        let QuasiStatic {
+            usable,
+            mo,
+            normals,
+            airborne,
+        } = self.quasi_static(state, torques, tick);
+        out.optimal_nm = mo;
+        if !state_ok {
+            self.traction.hold();
+            out.status = CommandStatus::Hold;
+            return [0.0; WHEELS];
+        }
+        self.attitude = (state.roll_rad, state.pitch_rad);
+        out.status = if usable.is_some() {
+            CommandStatus::Normal
+        } else {
+            CommandStatus::Degraded
+        };
+        let touching = !airborne & ((1 << WHEELS) - 1);
+        let rates = self
+            .rates
+            .filter(|r| is_fresh(r.tick, tick, self.stale_ticks))
+            .map_or([None; WHEELS], |r| r.rate);
+        let map = RollingMap::from_model(
+            &self.model,
+            &RoverState::from(state),
+            touching,
+            self.joints.rates(),
+            self.rate_weight,
+        )
+        .unwrap_or_else(|| RollingMap::flat(self.radius));
+        let accel = self
+            .accel_x
+            .filter(|(t, _)| is_fresh(*t, tick, self.stale_ticks))
+            .map(|(_, f)| f - G * state.pitch_rad.sin());
+        let mean_mo = mo.iter().sum::<f64>() / WHEELS as f64;
+        // The ramp starts from the state's speed, as in torque mode.
+        let reference = self.reference(Some(state.speed_mps), dt);
+        let input = TractionInput {
+            state,
+            torques: usable,
+            mo,
+            normals,
+            touching,
+            rates,
+            accel,
+            map,
+            applied: self.prev,
+            reference,
+            dt,
+            mc_limits: (-self.torque_max - mean_mo, self.torque_max - mean_mo),
+        };
+        self.traction.update(&input, out)
     }
 
     /// Per-wheel speed PIDs to each wheel's set-point: `(Vd + δ_i)/R` (`speed`, δ = 0;
@@ -342,6 +480,7 @@ impl Controller {
         let mean = known.iter().sum::<f64>() / known.len().max(1) as f64;
         let vd = self.reference(Some(mean), dt);
         out.speed_error_mps = vd - mean;
+        out.speed_estimate_mps = mean;
         let mut setpoint = [vd / self.radius; WHEELS];
         let mut limit = [self.torque_max; WHEELS];
         match (self.mode, state) {
@@ -405,6 +544,7 @@ fn control_mode(m: ControllerMode) -> ControlMode {
         ControllerMode::SpeedSync => ControlMode::SpeedSync,
         ControllerMode::SpeedKinematic => ControlMode::SpeedKinematic,
         ControllerMode::SpeedKinematicLimited => ControlMode::SpeedKinematicLimited,
+        ControllerMode::Traction => ControlMode::Traction,
     }
 }
 

@@ -1,6 +1,6 @@
-//! Wheel controllers: the paper's torque control (section V, Fig. 5) and the speed-control
+//! Wheel controllers: the paper's torque control (section V, Fig. 5), the speed-control
 //! baseline (per-wheel speed PIDs, optionally with a reconstruction of FIDO's wheel velocity
-//! synchronisation).
+//! synchronisation) and the stack's own traction mode.
 //!
 //! A pure library: no IPC, no clock. The process wrapper calls [`Controller::update`] once per
 //! tick with the latest state and optimiser sample (and, for the speed modes, feeds each
@@ -33,6 +33,11 @@
 //! holds the rover in its safe state. A wheel whose tactile array reads nothing
 //! ([`airborne_wheels`]) gets no torque; its share of Mc goes to the others.
 //!
+//! Traction mode ([`traction`]): torque mode's command with a slip-aware speed estimate,
+//! per-wheel spin caps, online µ̂, a feasibility slow-down, heading hold and recovery, each
+//! switched by its own `controller.traction_*` key; with all of them off it is torque mode's
+//! command.
+//!
 //! Freshness everywhere ([`is_fresh`]): a sample of tick t is fresh at tick now when
 //! `t ≤ now` and `now − t < max_age`.
 
@@ -41,6 +46,7 @@ mod distribute;
 mod joint_rates;
 mod pid;
 mod sync;
+pub mod traction;
 
 pub use controller::{Controller, airborne_wheels};
 pub use distribute::{distribute, normals_usable};

@@ -152,6 +152,7 @@ fn every_mode_holds_the_desired_speed() {
         (ControllerMode::Torque, false),
         (ControllerMode::Speed, false),
         (ControllerMode::SpeedSync, false),
+        (ControllerMode::Traction, true),
     ] {
         let (speeds, hw, statuses) = run(mode, opt, 1000, None);
         let mean = steady_mean(&speeds);
@@ -163,7 +164,7 @@ fn every_mode_holds_the_desired_speed() {
         let worst = tail.iter().map(|v| (v - 0.1).abs()).fold(0.0, f64::max);
         assert!(worst < 0.01, "{mode:?} opt={opt}: worst {worst}");
         assert_eq!(hw.state, DriverState::Armed);
-        let expect = if opt || mode != ControllerMode::Torque {
+        let expect = if opt || !matches!(mode, ControllerMode::Torque | ControllerMode::Traction) {
             CommandStatus::Normal
         } else {
             CommandStatus::Degraded

@@ -213,7 +213,13 @@ mod tests {
             speed_error_mps: 0.0,
             wheel_setpoint_rad_s: [0.0; WHEELS],
             sync_flags: 0,
-            reserved2: 0,
+            spin_flags: 0,
+            mu_hat: [0.0; WHEELS],
+            setpoint_scale: 1.0,
+            heading_correction_nm: 0.0,
+            speed_estimate_mps: 0.0,
+            recovery: 0,
+            recovery_phase: 0,
         }
     }
 

@@ -33,6 +33,7 @@ pub fn analyse(loaded: &Loaded, friction: Option<f64>) -> Report {
         optimiser: optimiser(trace, friction, friction_source),
         controller: status_counts(trace, WHEEL_CMD.name, "status"),
         readiness: readiness(trace),
+        traction: traction(trace),
         driver: driver_counts(trace),
         slip: slip(trace),
         latency: latency(trace),
@@ -212,6 +213,73 @@ fn readiness(trace: &Trace) -> Readiness {
             .and_then(|m| m.value["header"]["tick"].as_u64()),
         warnings,
     }
+}
+
+/// Bits of `spin_flags`: spinning wheels in bits 0..6, stalled ones from bit 8, capped ones
+/// from bit 16 (as the controller sets them).
+const SPIN_MASK: u64 = 0x3f;
+const STALL_SHIFT: u64 = 8;
+const CAPPED_SHIFT: u64 = 16;
+
+fn traction(trace: &Trace) -> Option<TractionDecisions> {
+    let cmds: Vec<&serde_json::Value> = trace
+        .messages(WHEEL_CMD.name)
+        .iter()
+        .map(|m| &m.value)
+        .filter(|v| v["mode"].as_str() == Some("Traction"))
+        .collect();
+    let last = cmds.last()?;
+    let flags = |v: &serde_json::Value| v["spin_flags"].as_u64().unwrap_or(0);
+    let count = |f: &dyn Fn(&serde_json::Value) -> bool| cmds.iter().filter(|v| f(v)).count();
+    let scale = |v: &serde_json::Value| v["setpoint_scale"].as_f64();
+    let phase = |v: &serde_json::Value| v["recovery_phase"].as_u64();
+    // `recovery` counts per incarnation: a drop is a restarted controller counting afresh.
+    let mut recoveries = 0;
+    let mut prev = 0;
+    for v in &cmds {
+        let n = v["recovery"].as_u64().unwrap_or(prev);
+        recoveries += if n >= prev { n - prev } else { n };
+        prev = n;
+    }
+    Some(TractionDecisions {
+        ticks: cmds.len(),
+        spin_ticks: count(&|v| flags(v) & SPIN_MASK != 0),
+        spin_limited_ticks: count(&|v| flags(v) >> CAPPED_SHIFT & SPIN_MASK != 0),
+        spin_limited_wheel_ticks: InOrder(
+            WHEEL_NAMES
+                .iter()
+                .enumerate()
+                .map(|(i, w)| {
+                    let n = count(&|v| flags(v) >> (CAPPED_SHIFT + i as u64) & 1 != 0);
+                    ((*w).to_owned(), n)
+                })
+                .collect(),
+        ),
+        stall_ticks: count(&|v| flags(v) >> STALL_SHIFT & SPIN_MASK != 0),
+        mu_hat_final: InOrder(
+            WHEEL_NAMES
+                .iter()
+                .enumerate()
+                .map(|(i, w)| ((*w).to_owned(), last["mu_hat"][i].as_f64()))
+                .collect(),
+        ),
+        setpoint_scale_min: cmds
+            .iter()
+            .filter_map(|v| scale(v))
+            .filter(|s| *s > 0.0)
+            .reduce(f64::min),
+        slowed_ticks: count(&|v| scale(v).is_some_and(|s| s < 1.0)),
+        recoveries,
+        backing_off_ticks: count(&|v| phase(v) == Some(1)),
+        retrying_ticks: count(&|v| phase(v) == Some(2)),
+        heading_correction_nm: Quantiles::of(
+            cmds.iter()
+                .filter_map(|v| v["heading_correction_nm"].as_f64())
+                .filter(|x| x.is_finite())
+                .map(f64::abs)
+                .collect(),
+        ),
+    })
 }
 
 fn driver_counts(trace: &Trace) -> DriverCounts {

@@ -53,6 +53,9 @@ pub struct Report {
     pub controller: StatusCounts,
     /// The estimator's readiness.
     pub readiness: Readiness,
+    /// The traction mode's decisions (`rover/wheel_cmd`), `None` unless the trace holds commands
+    /// of that mode.
+    pub traction: Option<TractionDecisions>,
     /// The motor driver's state per tick (`rover/hw/motors`).
     pub driver: DriverCounts,
     /// Slip from the last ground-truth sample (`sim/truth`), `None` without one.
@@ -184,6 +187,35 @@ pub struct ReadinessWarning {
     pub value: f64,
     /// The unit of the value.
     pub unit: String,
+}
+
+/// What the traction mode decided over the run, from its commands.
+#[derive(Debug, Clone, Serialize)]
+pub struct TractionDecisions {
+    /// Commands of the traction mode.
+    pub ticks: usize,
+    /// Ticks with at least one wheel spinning.
+    pub spin_ticks: usize,
+    /// Ticks with at least one wheel's torque reduced by its spin cap.
+    pub spin_limited_ticks: usize,
+    /// Ticks each wheel's torque was reduced by its spin cap, by wheel name in wheel order.
+    pub spin_limited_wheel_ticks: InOrder<usize>,
+    /// Ticks with at least one wheel stalled (turning slower than it rolls).
+    pub stall_ticks: usize,
+    /// µ̂ per wheel in the last command, by wheel name in wheel order.
+    pub mu_hat_final: InOrder<Option<f64>>,
+    /// Lowest set-point scale while driving forwards (slow-down and retries), `None` without one.
+    pub setpoint_scale_min: Option<f64>,
+    /// Ticks whose set-point scale was below 1 (slowed, backing off or retrying).
+    pub slowed_ticks: usize,
+    /// Recoveries started (summed over the controller's incarnations).
+    pub recoveries: u64,
+    /// Ticks backing off.
+    pub backing_off_ticks: usize,
+    /// Ticks retrying at a lower set-point.
+    pub retrying_ticks: usize,
+    /// |heading correction| per tick (N·m).
+    pub heading_correction_nm: Option<Quantiles>,
 }
 
 /// Messages per driver state.

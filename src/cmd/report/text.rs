@@ -244,6 +244,7 @@ fn commands(s: &mut String, r: &Report) {
             ),
         );
     }
+    traction(s, r);
     let d = &r.driver;
     let driver = match d.ticks {
         0 => "no driver samples".to_owned(),
@@ -254,6 +255,63 @@ fn commands(s: &mut String, r: &Report) {
         ),
     };
     labelled(s, "motor driver", driver);
+}
+
+fn traction(s: &mut String, r: &Report) {
+    let Some(t) = &r.traction else { return };
+    let wheels = |v: Vec<String>| v.join(", ");
+    labelled(
+        s,
+        "traction spin",
+        format!(
+            "{} of {} ticks a wheel spinning, {} spin-limited, {} a wheel stalled",
+            t.spin_ticks, t.ticks, t.spin_limited_ticks, t.stall_ticks
+        ),
+    );
+    labelled(
+        s,
+        "traction capped per wheel",
+        wheels(
+            t.spin_limited_wheel_ticks
+                .iter()
+                .map(|(w, n)| format!("{w} {n}"))
+                .collect(),
+        ),
+    );
+    labelled(
+        s,
+        "traction µ estimate at end",
+        wheels(
+            t.mu_hat_final
+                .iter()
+                .map(|(w, m)| m.map_or(format!("{w} none"), |m| format!("{w} {m:.3}")))
+                .collect(),
+        ),
+    );
+    let min = t
+        .setpoint_scale_min
+        .map_or("none".to_owned(), |m| format!("{m:.3}"));
+    labelled(
+        s,
+        "traction set-point",
+        format!(
+            "lowest scale {min}, below full speed in {} ticks",
+            t.slowed_ticks
+        ),
+    );
+    labelled(
+        s,
+        "traction recoveries",
+        format!(
+            "{} started; {} ticks backing off, {} retrying",
+            t.recoveries, t.backing_off_ticks, t.retrying_ticks
+        ),
+    );
+    labelled(
+        s,
+        "traction heading",
+        spread(t.heading_correction_nm, 3, " N·m"),
+    );
 }
 
 fn slip(s: &mut String, r: &Report) {
