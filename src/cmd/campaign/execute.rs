@@ -46,7 +46,7 @@ pub fn row_of(run: &PlannedRun, s: &Summary) -> RunRow {
         terrain: run.terrain.clone(),
         seed: run.seed,
         friction: run.friction,
-        mode: run.mode.as_str().to_string(),
+        mode: run.label.clone(),
         replicate: run.replicate,
         outcome: s.outcome.as_str().to_string(),
         total_slip_m: s.total_slip_m,

@@ -34,6 +34,23 @@ pub struct Spec {
     /// The run whose traces (every mode) are kept and plotted as the paper's Figs. 6 and 7.
     #[serde(default)]
     pub figure: Option<FigureSpec>,
+    /// Named variants of a mode (an ablation: a mode with some keys changed), usable in
+    /// `modes` beside the modes themselves.
+    #[serde(default)]
+    pub variant: Vec<VariantSpec>,
+}
+
+/// `[[campaign.variant]]`: a controller mode under its own name, with launch overrides.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VariantSpec {
+    /// Its name in `modes`, `runs.csv` and the statistics (not a mode's name).
+    pub name: String,
+    /// The controller mode it runs.
+    pub mode: String,
+    /// Its launch overrides (`KEY=VALUE`), after the terrain's.
+    #[serde(default)]
+    pub set: Vec<String>,
 }
 
 /// `[[campaign.terrain]]`: a generated kind with its seeds, or a terrain file.
@@ -95,6 +112,8 @@ pub struct PlannedRun {
     pub friction: f64,
     /// Controller mode.
     pub mode: ControllerMode,
+    /// The mode's name in the campaign: the mode's, or its variant's.
+    pub label: String,
     /// Replicate (sensor-noise seed).
     pub replicate: u64,
     /// Whether its trace is kept (the figure's runs).
@@ -131,8 +150,18 @@ impl SpecFile {
         if c.modes.is_empty() {
             bail!("campaign.modes is empty");
         }
+        for v in &c.variant {
+            if ControllerMode::parse(&v.name).is_some() {
+                bail!(
+                    "campaign.variant `{}`: a variant's name must not be a mode's",
+                    v.name
+                );
+            }
+            crate::cmd::compare::parse_mode(&v.mode)
+                .with_context(|| format!("campaign.variant `{}`: mode", v.name))?;
+        }
         for m in &c.modes {
-            crate::cmd::compare::parse_mode(m).context("campaign.modes")?;
+            self.mode_of(m).context("campaign.modes")?;
         }
         if !c.modes.iter().any(|m| m == "torque") {
             bail!("campaign.modes must include `torque`: every other mode is compared with it");
@@ -180,14 +209,26 @@ impl SpecFile {
         Ok(())
     }
 
+    /// The controller mode and the extra overrides of an entry of `modes`: a mode, or a
+    /// variant's name.
+    fn mode_of(&self, name: &str) -> Result<(ControllerMode, Vec<String>)> {
+        match self.campaign.variant.iter().find(|v| v.name == name.trim()) {
+            Some(v) => Ok((crate::cmd::compare::parse_mode(&v.mode)?, v.set.clone())),
+            None => Ok((crate::cmd::compare::parse_mode(name)?, Vec::new())),
+        }
+    }
+
     /// Every run of the campaign in design order: terrain, seed, friction, replicate, mode.
     /// `base_dir` resolves terrain files (the spec's directory).
     pub fn plan(&self, base_dir: &Path) -> Result<Vec<PlannedRun>> {
         let c = &self.campaign;
-        let modes: Vec<ControllerMode> = c
+        let modes: Vec<(String, ControllerMode, Vec<String>)> = c
             .modes
             .iter()
-            .map(|m| crate::cmd::compare::parse_mode(m))
+            .map(|m| {
+                self.mode_of(m)
+                    .map(|(mode, set)| (m.trim().to_owned(), mode, set))
+            })
             .collect::<Result<_>>()?;
         let mut runs = Vec::new();
         for t in &c.terrain {
@@ -224,12 +265,13 @@ impl SpecFile {
             for &seed in &seeds {
                 for &mu in frictions {
                     for rep in 1..=c.replicates {
-                        for &mode in &modes {
+                        for (label, mode, variant_set) in &modes {
+                            let mode = *mode;
                             let id = format!(
                                 "{}-s{seed}-mu{}-r{rep}-{}",
                                 sanitise(&name),
                                 friction_label(mu),
-                                mode.as_str()
+                                sanitise(label)
                             );
                             let keep_trace = c.figure.as_ref().is_some_and(|f| {
                                 f.terrain == name
@@ -245,12 +287,14 @@ impl SpecFile {
                                 format!("controller.mode={}", toml_string(mode.as_str())),
                                 format!("stack.seed={rep}"),
                             ]);
+                            run_set.extend(variant_set.iter().cloned());
                             runs.push(PlannedRun {
                                 id,
                                 terrain: name.clone(),
                                 seed,
                                 friction: mu,
                                 mode,
+                                label: label.clone(),
                                 replicate: rep,
                                 keep_trace,
                                 set: run_set,
@@ -342,6 +386,46 @@ distance_m = 1.5
                 .contains(&r#"terrain.file="/x/terrains/step_ramp_profile.csv""#.to_string())
         );
         assert_eq!(r.terrain, "step_ramp_profile.csv");
+    }
+
+    #[test]
+    fn a_variant_runs_its_mode_with_its_keys_under_its_name() {
+        let text = SPEC.replace(
+            r#"modes = ["torque", "speed", "speed-kinematic"]"#,
+            r#"modes = ["torque", "traction-no-spin"]"#,
+        ) + r#"
+[[campaign.variant]]
+name = "traction-no-spin"
+mode = "traction"
+set = ["controller.traction_spin_limit=false"]
+"#;
+        let spec: SpecFile = toml::from_str(&text).unwrap();
+        spec.check().unwrap();
+        let runs = spec.plan(Path::new("/x")).unwrap();
+        let r = runs
+            .iter()
+            .find(|r| r.id == "type1-s2-mu0.5-r1-traction-no-spin")
+            .unwrap();
+        assert_eq!(r.mode, ControllerMode::Traction);
+        assert_eq!(r.label, "traction-no-spin");
+        let n = r.set.len();
+        assert_eq!(r.set[n - 1], "controller.traction_spin_limit=false");
+        assert!(r.set.contains(&r#"controller.mode="traction""#.to_string()));
+        // A variant may not take a mode's name, and must name a mode.
+        for (bad, key) in [
+            (
+                text.replace(r#"name = "traction-no-spin""#, r#"name = "speed""#),
+                "must not be a mode's",
+            ),
+            (
+                text.replace(r#"mode = "traction""#, r#"mode = "fast""#),
+                "unknown controller mode",
+            ),
+        ] {
+            let spec: SpecFile = toml::from_str(&bad).unwrap();
+            let e = spec.check().unwrap_err();
+            assert!(format!("{e:#}").contains(key), "{key}: {e:#}");
+        }
     }
 
     #[test]
