@@ -10,10 +10,14 @@ other's is positive and the final positions are less than 0.1 m apart. Per other
 the pairs, the valid pairs, the median of S_MODE / S_other with a 95 % bootstrap interval over
 terrains (2000 resamples of the terrains holding valid pairs, seeded), the two-sided Wilcoxon
 signed-rank p of S_MODE − S_other, how often MODE slips less, and the runs the other mode
-finished that MODE did not ("lost"). Standard library only.
+finished that MODE did not ("lost"). First, per mode: its runs by outcome, how many reached
+their target forward (final x at least 95 % of `--target TERRAIN=METRES`; a run "finishes" on
+path length, which rolling back and forth also adds to), the median S, energy and time of the
+finished runs. Standard library only.
 """
 
 import argparse
+import csv
 import os
 import random
 import statistics
@@ -65,6 +69,40 @@ def compare(runs, mode, other, seed, only_terrain=None):
     }
 
 
+def read_rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def outcomes(rows, targets, only_terrain=None):
+    """Per mode: runs by outcome, runs that reached their target x, medians of finished runs."""
+    print("| mode | runs | finished | time limit | fell off | aborted | reached the target x "
+          "| median S (m) | median energy (J) | median time (s) |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    modes = []
+    for r in rows:
+        if r["mode"] not in modes:
+            modes.append(r["mode"])
+    for m in modes:
+        rs = [r for r in rows if r["mode"] == m and only_terrain in (None, r["terrain"])]
+        if not rs:
+            continue
+        n = {o: sum(1 for r in rs if r["outcome"] == o)
+             for o in ("finished", "time_limit", "fell_off", "aborted")}
+        reached = [r for r in rs if r["terrain"] in targets
+                   and float(r["final_x_m"]) >= 0.95 * targets[r["terrain"]]]
+        with_target = sum(1 for r in rs if r["terrain"] in targets)
+        fin = [r for r in rs if r["outcome"] == "finished"]
+
+        def med(key):
+            v = [float(r[key]) for r in fin]
+            return statistics.median(v) if v else None
+        reach = f"{len(reached)} of {with_target}" if with_target else "–"
+        print(f"| {m} | {len(rs)} | {n['finished']} | {n['time_limit']} | {n['fell_off']} "
+              f"| {n['aborted']} | {reach} | {fmt(med('total_slip_m'), '.3f')} "
+              f"| {fmt(med('energy_j'), '.1f')} | {fmt(med('duration_s'), '.1f')} |")
+
+
 def fmt(x, spec):
     return "–" if x is None else format(x, spec)
 
@@ -86,6 +124,8 @@ def main(argv):
     parser.add_argument("mode", help="the mode compared with every other, e.g. traction")
     parser.add_argument("--by-terrain", action="store_true", help="a table per terrain too")
     parser.add_argument("--seed", type=int, default=1, help="bootstrap seed (default 1)")
+    parser.add_argument("--target", action="append", default=[], metavar="TERRAIN=METRES",
+                        help="the forward x a terrain's runs aim for, e.g. type1=2 (repeatable)")
     a = parser.parse_args(argv[1:])
     problems = cs.Mismatches()
     runs = cs.read_runs(os.path.join(a.dir, "runs.csv"), problems)
@@ -95,11 +135,20 @@ def main(argv):
     if a.mode not in runs:
         print(f"no {a.mode} runs in {a.dir}/runs.csv", file=sys.stderr)
         return 1
+    targets = {}
+    for t in a.target:
+        name, _, metres = t.partition("=")
+        targets[name] = float(metres)
+    rows = read_rows(os.path.join(a.dir, "runs.csv"))
     print("### All terrains\n")
+    outcomes(rows, targets)
+    print()
     table(runs, a.mode, a.seed)
     if a.by_terrain:
         for t in sorted({k[0] for by in runs.values() for k in by}):
             print(f"\n### {t}\n")
+            outcomes(rows, targets, t)
+            print()
             table(runs, a.mode, a.seed, t)
     return 0
 
