@@ -74,8 +74,8 @@ pub struct Stack {
     /// Seed of every random generator of the run (noise), any 64-bit value; terrain has its own
     /// seed.
     pub seed: u64,
-    /// The run ends when the rover has travelled this far (metres, 0 to 10 000; 0 = no distance
-    /// limit).
+    /// The run ends when the rover has advanced this far along its start heading, horizontally
+    /// (metres, 0 to 10 000; 0 = no distance limit): rolling back and forth does not count.
     pub distance_m: f64,
     /// The run ends after this much simulated time (seconds, 0 to 10^6; 0 = no time limit).
     pub duration_s: f64,

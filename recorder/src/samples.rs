@@ -203,6 +203,7 @@ pub fn sim_truth(tick: u64) -> SimTruth {
         angular_velocity_rad_s: [1e-3 * noise(tick, 70), 1e-3 * noise(tick, 71), 1e-5],
         speed_mps: 0.1 + 0.003 * noise(tick, 72),
         distance_m: x,
+        progress_m: x,
         wheel_center_m: std::array::from_fn(|i| {
             [
                 x + 0.3 - 0.12 * i as f64,

@@ -153,6 +153,7 @@ fn hand_sim_truth() -> SimTruth {
         angular_velocity_rad_s: [0.0, 0.0, 0.0],
         speed_mps: 0.1,
         distance_m: 0.007,
+        progress_m: 0.005,
         wheel_center_m: [[0.3, 0.0, 0.075]; WHEELS],
         wheel_angle_rad: [0.09; WHEELS],
         wheel_disp_m: [0.001; WHEELS],
@@ -284,7 +285,7 @@ fn record_hand_values(path: &std::path::Path) -> BTreeMap<&'static str, Expected
         &mut rec,
         &mut exp,
         SIM_TRUTH.name,
-        "rover.SimTruth.v3",
+        "rover.SimTruth.v4",
         &[hand_sim_truth()],
     );
     let recorded = rec.finish().unwrap();
@@ -543,7 +544,7 @@ fn official_readers_accept_a_finished_file() {
     );
     let mut names: Vec<_> = summary.schemas.values().map(|s| s.name.clone()).collect();
     names.sort();
-    assert_eq!(names, ["rover.SimTruth.v3", "rover.State.v3"]);
+    assert_eq!(names, ["rover.SimTruth.v4", "rover.State.v3"]);
     for ch in summary.channels.values() {
         assert_eq!(ch.message_encoding, "json");
         let schema = ch.schema.as_ref().unwrap();

@@ -459,8 +459,8 @@ pub enum RunEnd {
     /// Still going.
     #[default]
     Running = 0,
-    /// `stack.distance_m` reached (or `stack.duration_s`, when no distance is set), on the
-    /// terrain.
+    /// `stack.distance_m` of progress along the start heading reached (or `stack.duration_s`,
+    /// when no distance is set), on the terrain.
     Finished = 1,
     /// `stack.duration_s` ran out before `stack.distance_m` was reached.
     TimeLimit = 2,
@@ -488,7 +488,7 @@ pub enum Actuation {
 /// Ground truth from the simulator: `sim/truth`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("rover.SimTruth.v3")]
+#[type_name("rover.SimTruth.v4")]
 pub struct SimTruth {
     /// Common header.
     pub header: Header,
@@ -508,6 +508,9 @@ pub struct SimTruth {
     pub speed_mps: f64,
     /// Path length travelled by the body reference point since tick 0 (m).
     pub distance_m: f64,
+    /// How far the body reference point has advanced since tick 0 along the start heading,
+    /// horizontally (m): what `stack.distance_m` asks for. Rolling back lowers it.
+    pub progress_m: f64,
     /// Wheel centres (world, m).
     pub wheel_center_m: [[f64; 3]; WHEELS],
     /// Wheel angle about its axle relative to its carrier (rad, cumulative).

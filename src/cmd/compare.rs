@@ -402,6 +402,7 @@ mod tests {
             seed: 1,
             prefix: format!("p_{mode}"),
             distance_m: 1.0,
+            progress_m: 1.0,
             duration_s: 10.0,
             ticks: 1000,
             total_slip_m: slip,

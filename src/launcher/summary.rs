@@ -63,6 +63,8 @@ pub struct Summary {
     pub prefix: String,
     /// Path length of the body reference point (m).
     pub distance_m: f64,
+    /// Progress along the start heading, horizontally (m): what `stack.distance_m` asks for.
+    pub progress_m: f64,
     /// Simulated time (s).
     pub duration_s: f64,
     /// Control ticks run.
@@ -127,6 +129,7 @@ impl Summary {
         (outcome, outcome_reason): (Outcome, String),
         events: Vec<RunEvent>,
     ) -> Self {
+        let progress = watch.truth.as_ref().map_or(0.0, |t| t.progress_m);
         let (distance, time, ticks, slip, contact_slip, pos, missed_cmd, energy) =
             match &watch.truth {
                 Some(t) => (
@@ -149,6 +152,7 @@ impl Summary {
             seed: cfg.stack.seed,
             prefix: cfg.stack.prefix.clone(),
             distance_m: distance,
+            progress_m: progress,
             duration_s: time,
             ticks,
             total_slip_m: slip.iter().sum(),
@@ -259,6 +263,10 @@ impl Summary {
         s.push_str(&format!(
             "  distance        {:8.3} m in {:.2} s simulated ({} ticks), {:.2} s wall, {:.1}x real time\n",
             self.distance_m, self.duration_s, self.ticks, self.wall_time_s, self.realtime_factor
+        ));
+        s.push_str(&format!(
+            "  progress        {:8.3} m along the start heading\n",
+            self.progress_m
         ));
         s.push_str(&format!(
             "  final position  [{:.3}, {:.3}, {:.3}] m\n",

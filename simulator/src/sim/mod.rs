@@ -96,6 +96,8 @@ struct Params {
     safe_state: SafeState,
     distance_limit: f64,
     duration_limit: f64,
+    /// The start heading (rad): progress is measured along it.
+    start_yaw: f64,
     sensors: rover_config::Sensors,
 }
 
@@ -123,6 +125,7 @@ impl Params {
             safe_state: cfg.motor_driver.safe_state,
             distance_limit: s.distance_m,
             duration_limit: s.duration_s,
+            start_yaw: cfg.sim.start_yaw_deg.to_radians(),
             sensors: cfg.sensors.clone(),
         })
     }
@@ -150,6 +153,11 @@ pub struct Simulator {
     /// Σ|slip| over the periods in which the wheel touched the ground.
     contact_slip_total: [f64; WHEELS],
     tick_pos: DVec3,
+    /// The reference point at tick 0 and the horizontal start heading: progress is measured
+    /// from one along the other.
+    start: (DVec3, DVec3),
+    /// Progress since tick 0 along the start heading (m).
+    progress: f64,
     /// Where the run stands; latched once it is no longer running.
     end: RunEnd,
     /// What drove the wheels over the last period.
@@ -211,6 +219,8 @@ impl Simulator {
             slip_total: [0.0; WHEELS],
             contact_slip_total: [0.0; WHEELS],
             tick_pos: origin,
+            start: (origin, DVec3::X),
+            progress: 0.0,
             end: RunEnd::Running,
             actuation: Actuation::Settling,
             braking: false,
@@ -254,6 +264,12 @@ impl Simulator {
     /// Path length of the body reference point since tick 0 (m).
     pub fn distance_m(&self) -> f64 {
         self.distance
+    }
+
+    /// Progress since tick 0 along the start heading, horizontally (m): what
+    /// `stack.distance_m` asks for.
+    pub fn progress_m(&self) -> f64 {
+        self.progress
     }
 
     /// Whether the main body box touches the terrain (high-centred).

@@ -19,8 +19,9 @@ pub const FORK_DAMPING: f64 = 0.05;
 
 impl Simulator {
     /// Where the run stands: [`RunEnd::FellOff`] once any wheel centre has left the terrain's
-    /// extent or sunk a wheel radius below its surface, else [`RunEnd::Finished`] once
-    /// `stack.distance_m` is travelled (if positive) or `stack.duration_s` of simulated time has
+    /// extent or sunk a wheel radius below its surface, else [`RunEnd::Finished`] once the rover
+    /// has advanced `stack.distance_m` along its start heading (if positive; path length rolled
+    /// back and forth does not count) or `stack.duration_s` of simulated time has
     /// elapsed with no distance set, [`RunEnd::TimeLimit`] once the duration runs out before the
     /// distance. Latched: a run that has ended stays ended.
     pub fn end(&self) -> RunEnd {
@@ -74,7 +75,7 @@ impl Simulator {
             });
             outside || c.z < self.terrain.height(c.x, c.y) - self.geom.radius
         });
-        let distance = self.p.distance_limit > 0.0 && self.distance >= self.p.distance_limit;
+        let distance = self.p.distance_limit > 0.0 && self.progress >= self.p.distance_limit;
         let time_up = self.p.duration_limit > 0.0 && self.time_s() >= self.p.duration_limit - 1e-9;
         if off {
             RunEnd::FellOff

@@ -10,11 +10,13 @@ use crate::math::rpy_from_quat;
 use crate::rover::Link;
 
 impl Simulator {
-    /// The tick's accounting, after its period: the reference point's path length and each
-    /// wheel's Σ|slip| (all of it, and over the periods in which the wheel touched the ground).
+    /// The tick's accounting, after its period: the reference point's path length and progress
+    /// along the start heading, and each wheel's Σ|slip| (all of it, and over the periods in
+    /// which the wheel touched the ground).
     pub(super) fn account_tick(&mut self) {
         let p = self.reference_point();
         self.distance += (p - self.tick_pos).length();
+        self.progress = (p - self.start.0).dot(self.start.1);
         self.tick_pos = p;
         for i in 0..WHEELS {
             self.slip_total[i] += self.last.slip[i].abs();
@@ -50,6 +52,7 @@ impl Simulator {
         t.angular_velocity_rad_s = self.angvel(body).to_array();
         t.speed_mps = v.dot(qb * DVec3::X);
         t.distance_m = self.distance;
+        t.progress_m = self.progress;
         let mut mask = 0u32;
         for i in 0..WHEELS {
             let c = self.carrier(i);

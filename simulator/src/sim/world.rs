@@ -121,6 +121,9 @@ impl Simulator {
             w.angle = 0.0;
         }
         self.tick_pos = self.reference_point();
+        let yaw = self.p.start_yaw;
+        self.start = (self.tick_pos, DVec3::new(yaw.cos(), yaw.sin(), 0.0));
+        self.progress = 0.0;
     }
 }
 
