@@ -10,6 +10,7 @@
 
 mod lock;
 mod runlog;
+mod starvation;
 mod summary;
 mod supervisor;
 mod watch;

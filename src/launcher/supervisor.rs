@@ -49,6 +49,8 @@ struct Watch {
     heartbeat: Heartbeat,
     count: u64,
     since: Instant,
+    /// The child's run-queue wait at `since` (ns; `None`: unknown).
+    waited_at_since: Option<u64>,
 }
 
 /// What happened to a child since the last poll.
@@ -244,6 +246,7 @@ impl Supervisor {
             heartbeat,
             count: 0,
             since: now,
+            waited_at_since: super::starvation::run_queue_wait_ns(pid),
         });
         tracing::debug!(process = %name, pid, "started");
         Ok(pid)
@@ -286,6 +289,7 @@ impl Supervisor {
                 if count != w.count {
                     w.count = count;
                     w.since = Instant::now();
+                    w.waited_at_since = super::starvation::run_queue_wait_ns(child.id());
                 }
                 let limit = if count == 0 {
                     startup
@@ -293,7 +297,18 @@ impl Supervisor {
                     Duration::from_secs_f64(p.entry.hang_timeout_ms / 1000.0)
                 };
                 let silent = w.since.elapsed();
-                if silent > limit {
+                // Only the silence it could have run through counts: a child starved of CPU
+                // on a busy machine is not hung.
+                let own = if silent > limit {
+                    let waited = w
+                        .waited_at_since
+                        .zip(super::starvation::run_queue_wait_ns(child.id()))
+                        .map_or(0, |(a, b)| b.saturating_sub(a));
+                    super::starvation::own_silence(silent, waited)
+                } else {
+                    silent
+                };
+                if own > limit {
                     // SAFETY: signalling a process group this launcher created.
                     unsafe { libc::kill(-(child.id() as i32), libc::SIGKILL) };
                     p.hung = Some(silent);
