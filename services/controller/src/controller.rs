@@ -355,11 +355,7 @@ impl Controller {
             out.status = CommandStatus::Hold;
             return [0.0; WHEELS];
         }
-        out.status = if usable.is_some() {
-            CommandStatus::Normal
-        } else {
-            CommandStatus::Degraded
-        };
+        out.status = normal_or_degraded(usable);
         // The mean wheel command is mean(Mo) + Mc (the shares of eq. 7 average to 1): beyond
         // these limits even the average wheel would be saturated.
         let mean_mo = mo.iter().sum::<f64>() / WHEELS as f64;
@@ -402,11 +398,7 @@ impl Controller {
             return [0.0; WHEELS];
         }
         self.attitude = (state.roll_rad, state.pitch_rad);
-        out.status = if usable.is_some() {
-            CommandStatus::Normal
-        } else {
-            CommandStatus::Degraded
-        };
+        out.status = normal_or_degraded(usable);
         let touching = !airborne & ((1 << WHEELS) - 1);
         let rates = self
             .rates
@@ -532,6 +524,15 @@ impl Controller {
             target[i] = t;
         }
         target
+    }
+}
+
+/// `Normal` with a usable optimiser sample, `Degraded` (equal distribution, no Mo) without.
+fn normal_or_degraded(usable: Option<&Torques>) -> CommandStatus {
+    if usable.is_some() {
+        CommandStatus::Normal
+    } else {
+        CommandStatus::Degraded
     }
 }
 

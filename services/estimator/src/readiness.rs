@@ -500,47 +500,29 @@ mod tests {
     }
 
     #[test]
-    fn rotation_or_a_bump_keeps_the_window_unsteady_until_it_has_passed() {
-        for spoil in 0..2 {
+    fn a_spoiled_sample_keeps_the_estimate_unready_for_one_window() {
+        // Rotation or a bump stays in the sliding window until it has passed; a sample without
+        // the wheels or the IMU starts the window again. Either way: five clean samples later.
+        type Spoil = fn(&mut Sample);
+        let spoils: [(Spoil, NotReady); 4] = [
+            (|s| s.gyro = Some([0.0, 1.0, 0.0]), NotReady::Rotation),
+            (|s| s.accel = Some([0.0, 0.0, 1.3 * G]), NotReady::Gravity),
+            (|s| s.odometry = None, NotReady::NoOdometry),
+            (|s| s.gyro = None, NotReady::NoImu),
+        ];
+        for (spoil, want) in spoils {
             let mut r = Readiness::new(5, NOISE);
             for k in 0..4 {
                 r.update(&at_rest(k, 0.0));
             }
             let mut s = at_rest(4, 0.0);
-            match spoil {
-                0 => s.gyro = Some([0.0, 1.0, 0.0]),
-                _ => s.accel = Some([0.0, 0.0, 1.3 * G]),
-            }
+            spoil(&mut s);
             assert_eq!(r.update(&s), None);
-            let want = [NotReady::Rotation, NotReady::Gravity][spoil];
-            assert_eq!(r.verdict().criterion, want);
-            // The spoiled sample leaves the window after five more.
-            for k in 5..9 {
-                assert_eq!(r.update(&at_rest(k, 0.0)), None, "spoil {spoil} tick {k}");
-            }
-            assert!(r.update(&at_rest(9, 0.0)).is_some(), "spoil {spoil}");
-        }
-    }
-
-    #[test]
-    fn missing_wheels_or_imu_restart_the_window() {
-        for spoil in 0..2 {
-            let mut r = Readiness::new(5, NOISE);
-            for k in 0..4 {
-                r.update(&at_rest(k, 0.0));
-            }
-            let mut s = at_rest(4, 0.0);
-            match spoil {
-                0 => s.odometry = None,
-                _ => s.gyro = None,
-            }
-            assert_eq!(r.update(&s), None);
-            let want = [NotReady::NoOdometry, NotReady::NoImu][spoil];
             assert_eq!(r.verdict().criterion, want);
             for k in 5..9 {
-                assert_eq!(r.update(&at_rest(k, 0.0)), None, "spoil {spoil} tick {k}");
+                assert_eq!(r.update(&at_rest(k, 0.0)), None, "{want:?} tick {k}");
             }
-            assert!(r.update(&at_rest(9, 0.0)).is_some(), "spoil {spoil}");
+            assert!(r.update(&at_rest(9, 0.0)).is_some(), "{want:?}");
         }
     }
 
