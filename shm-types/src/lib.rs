@@ -243,6 +243,18 @@ pub struct State {
     pub reserved: u32,
 }
 
+impl State {
+    /// Why the estimate is not valid, for people: `tick T: state not valid for S s: criterion
+    /// (value unit)`; the same words in the estimator's log, the trace's log and the live view.
+    pub fn not_ready_text(&self) -> String {
+        let (what, unit) = self.not_ready.describe();
+        format!(
+            "tick {}: state not valid for {:.2} s: {what} ({:.4} {unit})",
+            self.header.tick, self.not_ready_s, self.not_ready_value
+        )
+    }
+}
+
 /// Which method produced the torques.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]

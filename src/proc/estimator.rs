@@ -23,13 +23,7 @@ pub fn main(ctx: &Ctx) -> Result<()> {
             state.header = ctx.rt.header(s.header.tick, s.header.origin_ns);
             out.publish(&state)?;
             if state.ready_warning != 0 && !warned {
-                let (what, unit) = state.not_ready.describe();
-                tracing::warn!(
-                    "tick {}: state not valid for {:.2} s: {what} ({:.4} {unit})",
-                    s.header.tick,
-                    state.not_ready_s,
-                    state.not_ready_value
-                );
+                tracing::warn!("{}", state.not_ready_text());
             }
         }
     }

@@ -143,14 +143,7 @@ impl Events {
         let name = Process::Estimator.name();
         let tick = s.header.tick;
         let (now, msg) = match (told, s.ready_warning != 0, s.status) {
-            (false, true, _) => {
-                let (what, unit) = s.not_ready.describe();
-                let text = format!(
-                    "tick {tick}: state not valid for {:.2} s: {what} ({:.4} {unit})",
-                    s.not_ready_s, s.not_ready_value
-                );
-                (true, Some(log(stamp, WARNING, name, text)))
-            }
+            (false, true, _) => (true, Some(log(stamp, WARNING, name, s.not_ready_text()))),
             (true, _, EstimateStatus::Valid) => (
                 false,
                 Some(log(stamp, INFO, name, format!("tick {tick}: state valid"))),

@@ -78,8 +78,6 @@ pub struct Estimator {
     readiness: Readiness,
     /// Time without a valid estimate (s) after which the state carries its warning.
     ready_warn_s: f64,
-    /// Time since the estimate was last valid (s).
-    not_ready_s: f64,
 }
 
 impl Estimator {
@@ -114,7 +112,6 @@ impl Estimator {
                 },
             ),
             ready_warn_s: finite_or(e.ready_warn_s, 1.0).max(0.0),
-            not_ready_s: 0.0,
         }
     }
 
@@ -167,10 +164,6 @@ impl Estimator {
             dt,
         };
         let speed = self.update_readiness(&sample, speed);
-        self.not_ready_s = match self.readiness.status() {
-            EstimateStatus::Valid => 0.0,
-            EstimateStatus::Initialising => self.not_ready_s + dt,
-        };
         self.write_state(s, valid, speed, gated, out);
     }
 
@@ -394,8 +387,8 @@ impl Estimator {
         } else {
             f64::MAX
         };
-        out.not_ready_s = self.not_ready_s;
-        out.ready_warning = u32::from(self.not_ready_s > self.ready_warn_s);
+        out.not_ready_s = self.readiness.not_ready_s();
+        out.ready_warning = u32::from(out.not_ready_s > self.ready_warn_s);
         out.reserved = 0;
     }
 }

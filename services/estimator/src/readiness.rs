@@ -121,8 +121,8 @@ pub struct Readiness {
     quantum: f64,
     dt: f64,
     verdict: Verdict,
-    /// Samples since the estimate was last valid (0 while it is).
-    not_ready_samples: u64,
+    /// Time since the estimate was last valid (s; 0 while it is), summed over the samples' dt.
+    not_ready_s: f64,
 }
 
 fn norm(v: [f64; 3]) -> f64 {
@@ -148,7 +148,7 @@ impl Readiness {
                 value: 0.0,
                 bound: needed as f64,
             },
-            not_ready_samples: 0,
+            not_ready_s: 0.0,
         }
     }
 
@@ -162,9 +162,9 @@ impl Readiness {
         self.verdict
     }
 
-    /// Samples since the estimate was last valid (0 while it is valid).
-    pub fn not_ready_samples(&self) -> u64 {
-        self.not_ready_samples
+    /// Time since the estimate was last valid (s; 0 while it is valid).
+    pub fn not_ready_s(&self) -> f64 {
+        self.not_ready_s
     }
 
     fn restart_window(&mut self, why: NotReady) {
@@ -265,9 +265,14 @@ impl Readiness {
     /// steady (the status turns [`EstimateStatus::Valid`] with it); `None` otherwise.
     pub fn update(&mut self, s: &Sample) -> Option<Start> {
         let start = self.judge_sample(s);
-        self.not_ready_samples = match self.status {
-            EstimateStatus::Valid => 0,
-            EstimateStatus::Initialising => self.not_ready_samples.saturating_add(1),
+        let dt = if s.dt.is_finite() && s.dt > 0.0 {
+            s.dt
+        } else {
+            0.0
+        };
+        self.not_ready_s = match self.status {
+            EstimateStatus::Valid => 0.0,
+            EstimateStatus::Initialising => self.not_ready_s + dt,
         };
         start
     }
@@ -496,7 +501,8 @@ mod tests {
             matches!(why, NotReady::Spread | NotReady::Gravity),
             "{why:?}"
         );
-        assert_eq!(r.not_ready_samples(), 100);
+        // 100 samples of 10 ms.
+        assert!((r.not_ready_s() - 1.0).abs() < 1e-9, "{}", r.not_ready_s());
     }
 
     #[test]
