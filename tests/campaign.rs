@@ -3,9 +3,11 @@
 //! deleted run bit for bit, and refuses to mix another design into its directory.
 
 mod common;
+#[path = "../recorder/tests/common/python.rs"]
+#[allow(dead_code)] // Only `run_python` here.
+mod python;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Duration;
 
 fn spec(dir: &Path) -> PathBuf {
@@ -98,56 +100,41 @@ fn a_campaign_runs_every_combination_resumes_and_recomputes_the_same() {
         assert_eq!(stats["baselines"][b]["n_pairs"], 4, "{stats}");
     }
     // The independent recomputation of stats.json from runs.csv.
-    let check = Command::new("python3")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/check_campaign_stats.py"))
-        .arg(&out)
-        .output();
-    match check {
-        Ok(c) => assert!(
+    let scripts = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts");
+    let check = scripts.join("check_campaign_stats.py");
+    if let Some(c) = python::run_python(&[check.as_os_str(), out.as_os_str()]) {
+        assert!(
             c.status.success(),
             "{}{}",
             String::from_utf8_lossy(&c.stdout),
             String::from_utf8_lossy(&c.stderr)
-        ),
-        Err(e) if std::env::var_os("ROVER_REQUIRE_PYTHON_MCAP").is_none() => {
-            eprintln!("python3 unavailable ({e}): stats.json not recomputed")
-        }
-        Err(e) => panic!("python3 is required: {e}"),
+        );
     }
 
     // One mode against every other (scripts/paired_against.py) agrees with stats.json when
     // that mode is torque: the same pairs, the same valid ones, the same median ratio.
-    let against = Command::new("python3")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/paired_against.py"))
-        .arg(&out)
-        .arg("torque")
-        .output();
-    match against {
-        Ok(c) => {
-            let text = String::from_utf8_lossy(&c.stdout);
-            assert!(
-                c.status.success(),
-                "{text}{}",
-                String::from_utf8_lossy(&c.stderr)
-            );
-            for b in ["speed", "speed-kinematic"] {
-                let row = text
-                    .lines()
-                    .skip_while(|l| !l.starts_with("| against |"))
-                    .find(|l| l.starts_with(&format!("| {b} |")))
-                    .unwrap_or_else(|| panic!("no row for {b}:\n{text}"));
-                let cells: Vec<&str> = row.split('|').map(str::trim).collect();
-                let st = &stats["baselines"][b];
-                assert_eq!(cells[2], st["n_pairs"].to_string(), "{row}");
-                assert_eq!(cells[3], st["valid_pairs"].to_string(), "{row}");
-                let median = st["median_ratio"].as_f64().unwrap();
-                assert_eq!(cells[4], format!("{median:.3}"), "{row}");
-            }
+    let against = scripts.join("paired_against.py");
+    if let Some(c) = python::run_python(&[against.as_os_str(), out.as_os_str(), "torque".as_ref()])
+    {
+        let text = String::from_utf8_lossy(&c.stdout);
+        assert!(
+            c.status.success(),
+            "{text}{}",
+            String::from_utf8_lossy(&c.stderr)
+        );
+        for b in ["speed", "speed-kinematic"] {
+            let row = text
+                .lines()
+                .skip_while(|l| !l.starts_with("| against |"))
+                .find(|l| l.starts_with(&format!("| {b} |")))
+                .unwrap_or_else(|| panic!("no row for {b}:\n{text}"));
+            let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+            let st = &stats["baselines"][b];
+            assert_eq!(cells[2], st["n_pairs"].to_string(), "{row}");
+            assert_eq!(cells[3], st["valid_pairs"].to_string(), "{row}");
+            let median = st["median_ratio"].as_f64().unwrap();
+            assert_eq!(cells[4], format!("{median:.3}"), "{row}");
         }
-        Err(e) if std::env::var_os("ROVER_REQUIRE_PYTHON_MCAP").is_none() => {
-            eprintln!("python3 unavailable ({e}): paired_against.py not run")
-        }
-        Err(e) => panic!("python3 is required: {e}"),
     }
 
     // A re-run skips everything and writes the same table.

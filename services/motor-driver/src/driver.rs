@@ -211,15 +211,8 @@ mod tests {
             correction_nm: [0.0; WHEELS],
             mc_nm: 0.0,
             speed_error_mps: 0.0,
-            wheel_setpoint_rad_s: [0.0; WHEELS],
-            sync_flags: 0,
-            spin_flags: 0,
-            mu_hat: [0.0; WHEELS],
-            setpoint_scale: 1.0,
-            heading_correction_nm: 0.0,
-            speed_estimate_mps: 0.0,
-            recovery: 0,
-            recovery_phase: 0,
+            // The driver reads none of the controller's diagnostics.
+            ..WheelCmd::default()
         }
     }
 
