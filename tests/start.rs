@@ -29,7 +29,6 @@ fn start(cfg: &LaunchConfig) -> (Option<u64>, f64) {
     for _ in 0..(DRIVE_S * cfg.stack.control_hz).round() as u64 {
         let tick = sim.tick();
         sim.sense(&mut hw, &mut truth);
-        hw.header.tick = tick;
         let state = *chain.sense(&hw);
         if valid.is_none() && state.status == EstimateStatus::Valid {
             valid = Some(tick);
