@@ -319,6 +319,33 @@ fn a_run_that_leaves_the_terrain_has_fallen_off_and_exits_non_zero() {
 }
 
 #[test]
+fn a_recorder_slower_than_the_simulator_holds_the_lockstep_clock_and_loses_nothing() {
+    // Every process on one core: the recorder, niced, writing the 3D scene at every tick of a
+    // 1 kHz run, is slower than the chain, and the clock has to wait for it from its first
+    // sample on, or the oldest of its 1024-sample buffers are overwritten.
+    let mut run = Run::new("rec_slow");
+    let mut sets = vec![
+        "stack.control_hz=1000".to_string(),
+        "stack.physics_hz=1000".to_string(),
+        "recorder.scene_hz=1000".to_string(),
+        "stack.distance_m=0.3".to_string(),
+    ];
+    for p in shm_types::Process::ALL {
+        if p != shm_types::Process::Viewer {
+            sets.push(format!("process.{p}.cpus=[0]"));
+        }
+    }
+    let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+    let (ok, out, err) = run.run(&sets, LIMIT);
+    assert!(ok, "{out}\n{err}");
+    let s = run.summary();
+    assert_eq!(s["restarts_by_process"]["recorder"], 0, "{s}");
+    assert_eq!(s["trace_gaps"], serde_json::json!({}), "{s}");
+    assert_whole(&trace(&run), s["ticks"].as_u64().unwrap() - 1);
+    assert_clean(&run);
+}
+
+#[test]
 fn a_restarted_recorder_keeps_everything_an_earlier_one_wrote() {
     let mut run = Run::new("rec_restart");
     run.spawn(&["stack.distance_m=1.5"]);

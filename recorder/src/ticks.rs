@@ -60,6 +60,29 @@ impl TickReport {
         report
     }
 
+    /// Ticks of `expected` with no message: the gaps, and what is missing before `first` and
+    /// after `last` (a lost head or tail), for a topic published at every tick of `expected`.
+    pub fn missing_in(&self, expected: RangeInclusive<u64>) -> u64 {
+        let (lo, hi) = (*expected.start(), *expected.end());
+        if lo > hi {
+            return 0;
+        }
+        let (Some(first), Some(last)) = (self.first, self.last) else {
+            return hi - lo + 1;
+        };
+        let inside: u64 = self
+            .gaps
+            .iter()
+            .map(|g| {
+                let (a, b) = ((*g.start()).max(lo), (*g.end()).min(hi));
+                if a <= b { b - a + 1 } else { 0 }
+            })
+            .sum();
+        let head = first.min(hi.saturating_add(1)).saturating_sub(lo);
+        let tail = hi.saturating_sub(last.max(lo.saturating_sub(1)));
+        inside + head + tail
+    }
+
     /// Every tick from `first` to `last` exactly once, in order, each message with a tick.
     pub fn is_contiguous(&self) -> bool {
         self.gaps.is_empty()
@@ -91,6 +114,17 @@ mod tests {
         assert_eq!(r.out_of_order, 1);
         assert_eq!(r.without_tick, 1);
         assert!(!r.is_contiguous());
+    }
+
+    #[test]
+    fn missing_in_counts_a_lost_head_and_tail() {
+        let r = TickReport::from_ticks([3, 4, 6, 7].map(Some));
+        assert_eq!(r.missing_in(0..=9), 3 + 1 + 2);
+        assert_eq!(r.missing_in(3..=7), 1);
+        assert_eq!(r.missing_in(5..=6), 1);
+        assert_eq!(r.missing_in(0..=1), 2, "a range before the first tick");
+        assert_eq!(r.missing_in(10..=12), 3, "a range after the last tick");
+        assert_eq!(TickReport::default().missing_in(0..=4), 5);
     }
 
     #[test]

@@ -99,7 +99,8 @@ pub struct Summary {
     /// and shutdown.
     pub ticking_wall_s: Option<f64>,
     /// Per topic, ticks between its first and last that have no message in the trace: never
-    /// published (a process was down) or overwritten before the recorder read them. Topics
+    /// published (a process was down) or overwritten before the recorder read them; for the
+    /// simulator's topics, every tick of the run without one (a lost head or tail too). Topics
     /// without gaps are left out.
     pub trace_gaps: BTreeMap<String, u64>,
     /// The MCAP trace (empty when the recorder was disabled).
@@ -237,9 +238,21 @@ impl Summary {
             (Some(a), Some(b)) if b > a => Some((b - a) * 1e-9),
             _ => None,
         };
+        // The simulator publishes its topics at every tick of the run, so a lost head or tail
+        // counts there; the chain's topics may start late or end early by design.
+        let run = 0..=self.ticks.saturating_sub(1);
+        let from_simulator = [shm_types::SIM_TRUTH.name, shm_types::HW_SENSORS.name];
         self.trace_gaps = shm_types::ALL_TOPICS
             .iter()
-            .map(|t| (t.name.to_string(), trace.check_ticks(t.name).missing))
+            .map(|t| {
+                let r = trace.check_ticks(t.name);
+                let missing = if self.ticks > 0 && from_simulator.contains(&t.name) {
+                    r.missing_in(run.clone())
+                } else {
+                    r.missing
+                };
+                (t.name.to_string(), missing)
+            })
             .filter(|(_, missing)| *missing > 0)
             .collect();
     }

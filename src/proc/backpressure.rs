@@ -10,8 +10,11 @@
 //!   [`VIEWER_MAX_LAG`] ticks ahead of the newest tick served (`viewer/progress`).
 //!
 //! Both report a [`RecorderProgress`], and the same rules hold for each: one that has not
-//! reported, or reports `written` 0 (a new incarnation, or a viewer that stopped pacing), is not
-//! waited for; one that makes no progress for its stall bound (its `hang_timeout_ms` plus
+//! reported is not waited for; `written` 0 from the viewer (it stopped pacing) ends any wait for
+//! it, while `written` 0 from a recorder (a new incarnation, which records from the tick it
+//! subscribed at) counts as progress up to the tick the simulator first saw it at, so that a
+//! recorder busy with its first samples still holds the clock; one that makes no progress for its
+//! stall bound (its `hang_timeout_ms` plus
 //! [`RESTART_MARGIN`]: by then the launcher has replaced a hung one) is not waited for again
 //! until it moves. What no recorder saw is counted in the summary's trace gaps.
 
@@ -40,6 +43,10 @@ struct Follower {
     stalled_at: Option<(u64, u64)>,
     /// How long it may make no progress before it is not waited for.
     stall: Duration,
+    /// Whether a new incarnation (`written` 0) is waited for from the tick it was first seen at.
+    waits_when_new: bool,
+    /// The (incarnation, tick) at which a new incarnation was first seen.
+    new_at: Option<(u64, u64)>,
 }
 
 /// The simulator's view of its followers' progress (none in real time).
@@ -55,21 +62,28 @@ impl Gate {
         if ctx.lockstep() {
             let table = ctx.cfg.process_table();
             let follows = [
-                (Process::Recorder, &RECORDER_PROGRESS, RECORDER_MAX_LAG),
-                (Process::Viewer, &VIEWER_PROGRESS, VIEWER_MAX_LAG),
+                (
+                    Process::Recorder,
+                    &RECORDER_PROGRESS,
+                    RECORDER_MAX_LAG,
+                    true,
+                ),
+                (Process::Viewer, &VIEWER_PROGRESS, VIEWER_MAX_LAG, false),
             ];
-            for (process, topic, max_lag) in follows {
+            for (process, topic, max_lag, waits_when_new) in follows {
                 if let Some(p) = table.iter().find(|p| p.name == process && p.enabled) {
                     let hang = Duration::from_secs_f64(p.hang_timeout_ms / 1e3);
-                    followers.push(Follower::new(&ctx.rt, process, topic, max_lag, hang)?);
+                    let mut f = Follower::new(&ctx.rt, process, topic, max_lag, hang)?;
+                    f.waits_when_new = waits_when_new;
+                    followers.push(f);
                 }
             }
         }
         Ok(Self { followers })
     }
 
-    /// Returns once every follower is at most its lag behind `tick`, has not reported yet, has
-    /// just started (or stopped pacing), or has stalled.
+    /// Returns once every follower is at most its lag behind `tick`, has not reported yet,
+    /// stopped pacing (the viewer), or has stalled.
     pub fn wait(&mut self, tick: u64) -> Result<()> {
         // While the clock waits nothing new is published, so a follower waited for earlier only
         // gets closer while a later one is waited for.
@@ -94,6 +108,8 @@ impl Follower {
             max_lag,
             stalled_at: None,
             stall: hang_timeout + RESTART_MARGIN,
+            waits_when_new: false,
+            new_at: None,
         })
     }
 
@@ -104,9 +120,21 @@ impl Follower {
             let Some(p) = self.progress.latest()? else {
                 return Ok(());
             };
-            let done = p.header.tick;
-            let at = (p.header.incarnation, done);
-            if p.written == 0 || tick <= done.saturating_add(self.max_lag) {
+            let incarnation = p.header.incarnation;
+            let done = match self.new_at {
+                _ if p.written > 0 => p.header.tick,
+                _ if !self.waits_when_new => {
+                    self.stalled_at = None;
+                    return Ok(());
+                }
+                Some((i, seen)) if i == incarnation => seen,
+                _ => {
+                    self.new_at = Some((incarnation, tick));
+                    tick
+                }
+            };
+            let at = (incarnation, done);
+            if tick <= done.saturating_add(self.max_lag) {
                 self.stalled_at = None;
                 return Ok(());
             }

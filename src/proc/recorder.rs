@@ -22,6 +22,8 @@ use std::time::Duration;
 
 /// Samples the recorder may lag behind before the oldest are overwritten.
 const BUFFER: usize = 1024;
+/// Samples taken from one tap per pass, so that progress is reported while it catches up.
+const PASS: usize = 64;
 
 /// What a sample of one topic adds to the Foxglove channels.
 type Feed<T> = fn(&mut View, &T, u64, &mut Vec<Message>);
@@ -31,16 +33,29 @@ struct Tap<T: rover_runtime::Payload> {
     input: Input<T>,
     channel: ChannelId<T>,
     sequence: u32,
-    /// Drains that found the buffer full: older samples may have been overwritten.
-    full: u64,
+    /// The buffer has not been found empty since the newest sample was taken.
+    backlogged: bool,
+    /// Ticks skipped while backlogged: samples overwritten before they were read.
+    lost: u64,
+    /// The producer's incarnation in the newest sample taken.
+    incarnation: Option<u64>,
     /// The newest tick written.
     newest: Option<u64>,
     feed: Feed<T>,
 }
 
+/// What one bounded drain of a tap did.
+struct Drained {
+    /// Samples written.
+    written: usize,
+    /// The buffer was found empty: every sample published so far is written.
+    emptied: bool,
+}
+
 trait Drain {
-    fn drain(&mut self, rec: &mut McapRecorder, scene: &mut Scene) -> Result<usize>;
-    /// (service, drains that found the buffer full).
+    /// Writes at most `max` waiting samples.
+    fn drain(&mut self, rec: &mut McapRecorder, scene: &mut Scene, max: usize) -> Result<Drained>;
+    /// (service, samples overwritten before they were read).
     fn overflows(&self) -> (&str, u64);
     /// The newest tick written.
     fn newest_tick(&self) -> Option<u64>;
@@ -50,10 +65,25 @@ impl<T> Drain for Tap<T>
 where
     T: rover_runtime::Payload + Serialize + schemars::JsonSchema + HasHeader,
 {
-    fn drain(&mut self, rec: &mut McapRecorder, scene: &mut Scene) -> Result<usize> {
+    fn drain(&mut self, rec: &mut McapRecorder, scene: &mut Scene, max: usize) -> Result<Drained> {
         let mut n = 0;
-        while let Some(s) = self.input.take()? {
+        let mut emptied = false;
+        while n < max {
+            let Some(s) = self.input.take()? else {
+                emptied = true;
+                break;
+            };
             let h = s.header();
+            // A skip within one producer incarnation, with samples waiting all along: overwritten.
+            if self.backlogged
+                && self.incarnation == Some(h.incarnation)
+                && let Some(newest) = self.newest
+                && h.tick > newest + 1
+            {
+                self.note_lost(h.tick - newest - 1);
+            }
+            self.backlogged = true;
+            self.incarnation = Some(h.incarnation);
             let log_time = scene.clock.log_time_ns(h.tick, utc_now_ns());
             rec.write(self.channel, log_time, h.stamp_ns, self.sequence, &s)?;
             self.sequence = self.sequence.wrapping_add(1);
@@ -64,26 +94,37 @@ where
             scene.write(rec, log_time, h.stamp_ns)?;
             n += 1;
         }
-        if n >= self.input.buffer() {
-            if self.full == 0 {
-                tracing::warn!(
-                    "{}: the recorder fell {} samples behind, older ones may be lost \
-                     (is it pinned beside the simulator?)",
-                    self.input.service(),
-                    self.input.buffer()
-                );
-            }
-            self.full += 1;
+        if emptied {
+            self.backlogged = false;
         }
-        Ok(n)
+        Ok(Drained {
+            written: n,
+            emptied,
+        })
     }
 
     fn overflows(&self) -> (&str, u64) {
-        (self.input.service(), self.full)
+        (self.input.service(), self.lost)
     }
 
     fn newest_tick(&self) -> Option<u64> {
         self.newest
+    }
+}
+
+impl<T: rover_runtime::Payload> Tap<T> {
+    /// Counts (and once, warns of) samples overwritten in a buffer never found empty since
+    /// the sample before them (a producer that was silent leaves an empty buffer instead).
+    fn note_lost(&mut self, ticks: u64) {
+        if self.lost == 0 {
+            tracing::warn!(
+                "{}: the recorder fell more than {} samples behind and lost {ticks} \
+                 (is it pinned beside the simulator?)",
+                self.input.service(),
+                self.input.buffer()
+            );
+        }
+        self.lost += ticks;
     }
 }
 
@@ -102,7 +143,9 @@ where
         input,
         channel,
         sequence: 0,
-        full: 0,
+        backlogged: false,
+        lost: 0,
+        incarnation: None,
         newest: None,
         feed,
     }))
@@ -228,16 +271,35 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         written: 0,
     })?;
     let mut written = 0;
+    let mut caught_up = true;
     while !terminating() {
-        wake.wait(Duration::from_millis(10))?;
-        let _ = wake.latest()?;
+        if caught_up {
+            wake.wait(Duration::from_millis(10))?;
+            let _ = wake.latest()?;
+        }
         let before = written;
+        let mut behind: Option<u64> = None;
+        caught_up = true;
         for t in taps.iter_mut() {
-            written += t.drain(&mut rec, &mut scene)? as u64;
+            let d = t.drain(&mut rec, &mut scene, PASS)?;
+            written += d.written as u64;
+            if !d.emptied {
+                caught_up = false;
+                behind = match (behind, t.newest_tick()) {
+                    (Some(a), Some(b)) => Some(a.min(b)),
+                    (a, b) => a.or(b),
+                };
+            }
         }
         log.drain(&mut rec, &mut scene)?;
-        let newest = taps.iter().filter_map(|t| t.newest_tick()).max();
-        if let Some(tick) = newest.filter(|_| written != before) {
+        // The tick every topic is written up to: the slowest tap still behind, or, all caught
+        // up, the newest tick written (a topic whose producer is gone does not hold it back).
+        let done = if caught_up {
+            taps.iter().filter_map(|t| t.newest_tick()).max()
+        } else {
+            behind
+        };
+        if let Some(tick) = done.filter(|_| written != before) {
             progress.publish(&RecorderProgress {
                 header: rt.header(tick, monotonic_ns()),
                 written,
@@ -245,13 +307,15 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         }
     }
     for t in taps.iter_mut() {
-        t.drain(&mut rec, &mut scene)?;
+        t.drain(&mut rec, &mut scene, usize::MAX)?;
     }
     log.drain(&mut rec, &mut scene)?;
     for t in &taps {
-        let (service, full) = t.overflows();
-        if full > 0 {
-            tracing::warn!("{service}: the recorder found its buffer full {full} times");
+        let (service, lost) = t.overflows();
+        if lost > 0 {
+            tracing::warn!(
+                "{service}: {lost} samples were overwritten before the recorder read them"
+            );
         }
     }
     let done = rec.finish()?;
