@@ -483,8 +483,13 @@ fn a_viewer_that_cannot_bind_its_port_ends_nothing() {
 fn a_client_sees_the_3d_scene_the_frame_tree_and_the_log_live() {
     let port = free_port();
     let mut run = Run::new("viewer_scene");
-    // Paced to real time, so there is time to kill the controller while the client watches.
-    run.spawn(&[&listen(port), "viewer.pace=1.0", "stack.distance_m=0.5"]);
+    // In real time, so the client has the run's seconds to connect and watch a kill however
+    // busy the machine (unpaced lockstep could end before it connects).
+    run.spawn(&[
+        &listen(port),
+        "stack.mode=\"realtime\"",
+        "stack.distance_m=0.5",
+    ]);
     let start = Instant::now();
     let mut client = Client::connect(port, Duration::from_secs(60));
     for c in rover_view::CHANNELS {

@@ -23,6 +23,7 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     let mut cmd = WheelCmd::default();
     let dt = ctx.cfg.stack.control_dt();
     let wants_torques = ctx.cfg.enabled(Process::Optimiser);
+    let mut optimiser_answers = true;
     while !terminating() {
         if state_in.wait(Duration::from_secs(1))? != Wake::Input {
             continue;
@@ -39,14 +40,21 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         if let Some(m) = driver_in.latest()? {
             ctl.observe_driver(&m);
         }
-        // In lockstep the optimiser's answer for this very tick is worth a bounded wait; in real
-        // time the newest one is used and the controller judges its age.
-        let torques = if ctx.lockstep() && wants_torques {
-            torques_in
-                .wait_until(ctx.timeout(), |t| t.header.tick >= tick)?
-                .or(torques_in.cached())
+        // In lockstep the optimiser's answer for this very tick is worth a bounded wait, while it
+        // answers: after a wait that timed out (stopped, dead, gone for good) the controller
+        // drives degraded without waiting until a sample arrives again. In real time the newest
+        // one is used and the controller judges its age.
+        let torques = if ctx.lockstep() && wants_torques && optimiser_answers {
+            let t = torques_in.wait_until(ctx.timeout(), |t| t.header.tick >= tick)?;
+            optimiser_answers = t.is_some();
+            t.or(torques_in.cached())
         } else {
-            torques_in.latest()?
+            let mut arrived = false;
+            while torques_in.take()?.is_some() {
+                arrived = true;
+            }
+            optimiser_answers |= arrived;
+            torques_in.cached()
         };
         ctl.update(&s, torques.as_ref(), tick, dt, &mut cmd);
         cmd.header = ctx.rt.header(tick, s.header.origin_ns);

@@ -42,8 +42,11 @@ struct WheelRates {
 struct QuasiStatic<'t> {
     /// The optimiser's sample, if fresh and usable.
     usable: Option<&'t Torques>,
-    /// Mo per wheel (0 in the air).
+    /// Mo per wheel (0 in the air): the optimiser's, or in degraded mode the held one.
     mo: [f64; WHEELS],
+    /// How much the mean Mo fell at the optimiser's return (N·m): the velocity loop takes it
+    /// over, so the command is continuous.
+    bump: f64,
     /// The normal forces equation (7) distributes by.
     normals: [f64; WHEELS],
     /// Bit i: wheel i in the air.
@@ -86,6 +89,22 @@ pub struct Controller {
     accel_x: Option<(u64, f64)>,
     /// Roll and pitch of the last valid state (rad): the gyro's yaw rate is taken with them.
     attitude: (f64, f64),
+    /// The last usable optimiser sample, held for degraded mode.
+    held: Option<HeldMo>,
+    /// The mean Mo degraded mode used at the last tick, while the optimiser is out.
+    degraded_mean: Option<f64>,
+    /// Mass times wheel radius over the number of wheels (kg·m): the gravity share per wheel
+    /// of the rover on a plane is `G·sin(pitch)` times this.
+    share_per_g: f64,
+}
+
+/// What degraded mode drives on: the last usable optimiser sample's torques and normal forces,
+/// and the gravity share per wheel at the pitch of its state.
+#[derive(Debug, Clone, Copy)]
+struct HeldMo {
+    mo: [f64; WHEELS],
+    normals: [f64; WHEELS],
+    share: f64,
 }
 
 impl Controller {
@@ -122,6 +141,12 @@ impl Controller {
             traction: Traction::new(TractionParams::from_config(cfg), c.kp, c.ki, c.kd),
             accel_x: None,
             attitude: (0.0, 0.0),
+            held: None,
+            degraded_mean: None,
+            share_per_g: {
+                let model = RoverModel::new(&cfg.rover, &cfg.model);
+                finite_or(model.mass() * model.radius() / WHEELS as f64, 0.0)
+            },
         }
     }
 
@@ -294,10 +319,12 @@ impl Controller {
     }
 
     /// The optimiser's sample if fresh and usable, Mo and the normal forces of equation (7)
-    /// for this tick, and the wheels in the air. Without a usable sample (`Degraded`): no
-    /// quasi-static part, and an equal split of the correction.
+    /// for this tick, and the wheels in the air. Without a usable sample (`Degraded`): the last
+    /// usable sample's Mo and normal forces, its mean moved by the change of the gravity share
+    /// since (on a slope the rover neither rolls back nor waits for the integrator to wind up);
+    /// before any, the gravity share on every wheel and an equal split of the correction.
     fn quasi_static<'t>(
-        &self,
+        &mut self,
         state: &State,
         torques: Option<&'t Torques>,
         tick: u64,
@@ -307,9 +334,28 @@ impl Controller {
                 && !matches!(t.status, SolveStatus::Degenerate | SolveStatus::BadInput)
                 && t.torque_nm.iter().all(|m| m.is_finite())
         });
+        let share = finite_or(G * state.pitch_rad.sin() * self.share_per_g, 0.0);
+        let mut bump = 0.0;
         let (mut mo, mut normals) = match usable {
-            Some(t) => (t.torque_nm, t.normal_n),
-            None => ([0.0; WHEELS], [f64::NAN; WHEELS]),
+            Some(t) => {
+                if let Some(before) = self.degraded_mean.take() {
+                    bump = before - t.torque_nm.iter().sum::<f64>() / WHEELS as f64;
+                }
+                self.held = Some(HeldMo {
+                    mo: t.torque_nm,
+                    normals: t.normal_n,
+                    share,
+                });
+                (t.torque_nm, t.normal_n)
+            }
+            None => {
+                let (mo, normals) = match self.held {
+                    Some(h) => (h.mo.map(|m| m + share - h.share), h.normals),
+                    None => ([share; WHEELS], [f64::NAN; WHEELS]),
+                };
+                self.degraded_mean = Some(mo.iter().sum::<f64>() / WHEELS as f64);
+                (mo, normals)
+            }
         };
         // A wheel whose tactile array says it touches nothing cannot transmit torque: it gets
         // none (it would only spin up in the air), and its share of the correction goes to the
@@ -328,6 +374,7 @@ impl Controller {
         QuasiStatic {
             usable,
             mo,
+            bump,
             normals,
             airborne,
         }
@@ -346,6 +393,7 @@ impl Controller {
         let QuasiStatic {
             usable,
             mo,
+            bump,
             normals,
             airborne,
         } = self.quasi_static(state, torques, tick);
@@ -355,6 +403,7 @@ impl Controller {
             out.status = CommandStatus::Hold;
             return [0.0; WHEELS];
         }
+        self.velocity.shift_integral(bump);
         out.status = normal_or_degraded(usable);
         // The mean wheel command is mean(Mo) + Mc (the shares of eq. 7 average to 1): beyond
         // these limits even the average wheel would be saturated.
@@ -388,6 +437,7 @@ impl Controller {
         let QuasiStatic {
             usable,
             mo,
+            bump,
             normals,
             airborne,
         } = self.quasi_static(state, torques, tick);
@@ -397,6 +447,7 @@ impl Controller {
             out.status = CommandStatus::Hold;
             return [0.0; WHEELS];
         }
+        self.traction.shift_integral(bump);
         self.attitude = (state.roll_rad, state.pitch_rad);
         out.status = normal_or_degraded(usable);
         let touching = !airborne & ((1 << WHEELS) - 1);
@@ -527,7 +578,7 @@ impl Controller {
     }
 }
 
-/// `Normal` with a usable optimiser sample, `Degraded` (equal distribution, no Mo) without.
+/// `Normal` with a usable optimiser sample, `Degraded` (the held Mo) without.
 fn normal_or_degraded(usable: Option<&Torques>) -> CommandStatus {
     if usable.is_some() {
         CommandStatus::Normal
@@ -787,6 +838,96 @@ mod tests {
             &mut out,
         );
         assert!(out.mc_nm < c.rover.torque_max_nm - 0.2);
+    }
+
+    #[test]
+    fn degraded_mode_holds_the_last_mo_on_a_slope_and_returns_bumplessly() {
+        for mode in [ControllerMode::Torque, ControllerMode::Traction] {
+            let mut c = cfg(mode);
+            c.controller.slew_nm_per_s = 1e9;
+            let model = RoverModel::new(&c.rover, &c.model);
+            let per_g = model.mass() * model.radius() / WHEELS as f64;
+            let (p0, p1) = (10f64.to_radians(), 15f64.to_radians());
+            let mo = [0.5, 0.6, 0.6, 0.6, 0.6, 0.5];
+            let normals = [20.0, 5.0, 5.0, 5.0, 5.0, 20.0];
+            let at = |tick, pitch| State {
+                pitch_rad: pitch,
+                ..state(tick, 0.1)
+            };
+            let mean = |t: &[f64; WHEELS]| t.iter().sum::<f64>() / WHEELS as f64;
+            let mut ctl = Controller::new(&c);
+            let mut out = WheelCmd::default();
+            ctl.update(
+                &at(10, p0),
+                Some(&torques(10, mo, normals)),
+                10,
+                0.01,
+                &mut out,
+            );
+            assert_eq!(out.status, CommandStatus::Normal);
+            let normal = out.torque_nm;
+            // The optimiser goes silent: its last Mo stays, the command with it.
+            ctl.update(&at(11, p0), None, 11, 0.01, &mut out);
+            assert_eq!(out.status, CommandStatus::Degraded, "{mode:?}");
+            assert_eq!(out.optimal_nm, mo, "{mode:?}");
+            for (a, b) in out.torque_nm.iter().zip(normal) {
+                assert!(
+                    (a - b).abs() < 1e-9,
+                    "{mode:?}: {:?} then {normal:?}",
+                    out.torque_nm
+                );
+            }
+            // The slope steepens during the outage: the held Mo follows the gravity share.
+            ctl.update(&at(12, p1), None, 12, 0.01, &mut out);
+            let moved = G * (p1.sin() - p0.sin()) * per_g;
+            for (a, b) in out.optimal_nm.iter().zip(mo) {
+                assert!(
+                    (a - b - moved).abs() < 1e-9,
+                    "{mode:?}: {:?}",
+                    out.optimal_nm
+                );
+            }
+            let degraded = mean(&out.torque_nm);
+            // The optimiser returns with a lower Mo: the mean command is continuous.
+            let back = mo.map(|m| m + moved - 0.2);
+            ctl.update(
+                &at(13, p1),
+                Some(&torques(13, back, normals)),
+                13,
+                0.01,
+                &mut out,
+            );
+            assert_eq!(out.status, CommandStatus::Normal);
+            assert!(
+                (mean(&out.torque_nm) - degraded).abs() < 1e-9,
+                "{mode:?}: mean {} after {degraded}",
+                mean(&out.torque_nm)
+            );
+        }
+    }
+
+    #[test]
+    fn a_controller_that_never_saw_the_optimiser_drives_on_the_gravity_share() {
+        let mut c = cfg(ControllerMode::Torque);
+        c.controller.slew_nm_per_s = 1e9;
+        let model = RoverModel::new(&c.rover, &c.model);
+        let pitch = 12f64.to_radians();
+        let share = G * pitch.sin() * model.mass() * model.radius() / WHEELS as f64;
+        let mut ctl = Controller::new(&c);
+        let mut out = WheelCmd::default();
+        let s = State {
+            pitch_rad: pitch,
+            ..state(10, 0.1)
+        };
+        ctl.update(&s, None, 10, 0.01, &mut out);
+        assert_eq!(out.status, CommandStatus::Degraded);
+        for m in out.optimal_nm {
+            assert!(
+                (m - share).abs() < 1e-12,
+                "{:?} against {share}",
+                out.optimal_nm
+            );
+        }
     }
 
     #[test]

@@ -19,7 +19,7 @@
 //! let mut ctl = controller::Controller::new(&cfg);
 //! let mut cmd = shm_types::WheelCmd::default();
 //! ctl.update(&state, None, 0, cfg.stack.control_dt(), &mut cmd);
-//! // no optimiser sample yet: equal distribution, flagged
+//! // no optimiser sample yet: the gravity share on every wheel, equal distribution, flagged
 //! assert_eq!(cmd.status, shm_types::CommandStatus::Degraded);
 //! ```
 //!
@@ -27,8 +27,11 @@
 //! equation (7)), command `Mo + Mw` saturated at `rover.torque_max_nm` and slew-limited at
 //! `controller.slew_nm_per_s`. Vd ramps from the measured speed at `controller.accel_mps2`
 //! whenever driving starts or resumes after a hold, in every mode. Without a fresh, usable
-//! optimiser sample (older than `controller.stale_ticks`, or `Degenerate`/`BadInput`):
-//! `Mo = 0`, Mc split equally, status `Degraded`. Without a valid, fresh state (the
+//! optimiser sample (older than `controller.stale_ticks`, or `Degenerate`/`BadInput`), status
+//! `Degraded`: the last usable sample's Mo and normal forces, their mean moved with the gravity
+//! share `m·g·sin(pitch)·R/6` of the current pitch (before any sample: that share on every
+//! wheel, Mc split equally); at the optimiser's return the velocity loop's integral takes over
+//! the change of mean Mo, so the command is continuous. Without a valid, fresh state (the
 //! estimator's `Initialising` included): zero torque, status `Hold`, and the motor driver
 //! holds the rover in its safe state. A wheel whose tactile array reads nothing
 //! ([`airborne_wheels`]) gets no torque; its share of Mc goes to the others.

@@ -72,6 +72,14 @@ impl VelocityPid {
         self.last = PidTerms::default();
     }
 
+    /// Moves the integral by `delta`: the bumpless transfer when the feed-forward beside the
+    /// loop changes by `-delta` in one step (clamped to the limits at the next step).
+    pub fn shift_integral(&mut self, delta: f64) {
+        if delta.is_finite() {
+            self.integral += delta;
+        }
+    }
+
     /// Forgets the last measurement (after a gap), so the next derivative is not taken across it.
     pub fn forget_measurement(&mut self) {
         self.prev_measurement = None;

@@ -177,6 +177,12 @@ impl Traction {
         self.heading.observe(yaw_rate, dt);
     }
 
+    /// The quasi-static part changed by `-delta` (N·m, mean per wheel) in one step: the
+    /// velocity loop takes it over (see [`VelocityPid::shift_integral`]).
+    pub fn shift_integral(&mut self, delta: f64) {
+        self.velocity.shift_integral(delta);
+    }
+
     /// The command holds: the loops forget their last measurement.
     pub fn hold(&mut self) {
         self.velocity.forget_measurement();
