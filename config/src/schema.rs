@@ -603,6 +603,9 @@ pub struct Controller {
     pub traction_heading_hold: bool,
     /// Traction: without progress for `stuck_s` the rover backs off and retries slower.
     pub traction_recovery: bool,
+    /// Traction: from the second retry at one point until past it, each wheel is driven to its
+    /// rolling rate (the kinematic gains), so every wheel pushes up to what its ground holds.
+    pub traction_rate_retry: bool,
     /// Traction: slip ratio (ω − ω_roll)/|ω_roll| above which a wheel spins (0.05 to 5).
     pub traction_spin_slip: f64,
     /// Traction: rate at which a spin cap rises again once its wheel grips (N·m/s, 0.01 to
@@ -649,12 +652,13 @@ impl Default for Controller {
             kinematic_rate_weight_m: 0.005,
             kinematic_rate_filter_s: 0.05,
             limit_mu: 0.7,
-            traction_speed_estimate: true,
+            traction_speed_estimate: false,
             traction_spin_limit: true,
             traction_mu_estimate: true,
-            traction_slowdown: true,
+            traction_slowdown: false,
             traction_heading_hold: true,
             traction_recovery: true,
+            traction_rate_retry: true,
             traction_spin_slip: 0.3,
             traction_cap_recover_nm_per_s: 1.0,
             traction_mu_init: 1.0,

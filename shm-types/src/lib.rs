@@ -401,7 +401,8 @@ pub struct WheelCmd {
     pub speed_estimate_mps: f64,
     /// Recoveries started since the controller started (traction mode).
     pub recovery: u32,
-    /// Recovery phase: 0 driving, 1 backing off, 2 retrying at a lower set-point.
+    /// Recovery phase: 0 driving, 1 backing off, 2 retrying at a lower set-point, 3 retrying on
+    /// the wheel-rate loops.
     pub recovery_phase: u32,
 }
 

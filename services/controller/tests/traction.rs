@@ -20,6 +20,7 @@ fn cfg(mode: ControllerMode, parts: bool) -> LaunchConfig {
     t.traction_slowdown = parts;
     t.traction_heading_hold = parts;
     t.traction_recovery = parts;
+    t.traction_rate_retry = parts;
     c
 }
 
@@ -278,6 +279,59 @@ fn stuck_backs_off_then_retries_slower_and_an_invalid_state_holds() {
     ctl.update(&held, None, n + 250, 0.01, &mut out);
     assert_eq!(out.status, CommandStatus::Hold);
     assert_eq!(out.torque_nm, [0.0; WHEELS]);
+}
+
+#[test]
+fn a_rover_stuck_twice_at_one_point_retries_on_the_wheel_rate_loops() {
+    let mut c = cfg(ControllerMode::Traction, false);
+    c.controller.traction_recovery = true;
+    c.controller.traction_rate_retry = true;
+    let mut off = c.clone();
+    off.controller.traction_rate_retry = false;
+    let t = (0.3, 12.0, 4.0);
+    let run = |c: &rover_config::LaunchConfig| {
+        let mut ctl = Controller::new(c);
+        let mut out = WheelCmd::default();
+        let mut phases = Vec::new();
+        let mut last = [0.0; WHEELS];
+        let mut entry_step: f64 = 0.0;
+        // Never moving, whatever it commands: stuck, back-off (the rover does not move back
+        // either), retry, stuck again, and so on.
+        for k in 0..3000 {
+            out = tick(&mut ctl, k, 0.0, [0.0; WHEELS], 0.0, t);
+            if phases.last() != Some(&out.recovery_phase) {
+                if out.recovery_phase == 3 {
+                    for (a, b) in out.torque_nm.iter().zip(last) {
+                        entry_step = entry_step.max((a - b).abs());
+                    }
+                }
+                phases.push(out.recovery_phase);
+            }
+            last = out.torque_nm;
+        }
+        (phases, out, entry_step)
+    };
+    let (phases, out, step) = run(&c);
+    assert_eq!(phases[..4], [0, 1, 2, 1], "{phases:?}");
+    assert!(
+        phases.contains(&3),
+        "the second retry runs on rates: {phases:?}"
+    );
+    assert!(out.recovery >= 2);
+    // On rates every wheel stands below its rolling rate: each loop pushes up to the limit.
+    if out.recovery_phase == 3 {
+        assert!(
+            out.torque_nm.iter().all(|m| *m > 0.0),
+            "{:?}",
+            out.torque_nm
+        );
+    }
+    // The switch to the rate loops starts from the torques the wheels had: one tick of the
+    // integral (ki · 0.1 m/s / R · 0.01 s ≈ 0.18 N·m), no proportional kick (kp · 1.3 rad/s).
+    let ki_step = c.controller.kinematic_ki * 0.1 / R * 0.01;
+    assert!(step <= ki_step + 1e-6, "step {step} against {ki_step}");
+    let (phases, _, _) = run(&off);
+    assert!(!phases.contains(&3), "{phases:?}");
 }
 
 #[test]

@@ -272,6 +272,7 @@ fn traction(trace: &Trace) -> Option<TractionDecisions> {
         recoveries,
         backing_off_ticks: count(&|v| phase(v) == Some(1)),
         retrying_ticks: count(&|v| phase(v) == Some(2)),
+        rate_retry_ticks: count(&|v| phase(v) == Some(3)),
         heading_correction_nm: Quantiles::of(
             cmds.iter()
                 .filter_map(|v| v["heading_correction_nm"].as_f64())

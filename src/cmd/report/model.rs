@@ -214,6 +214,8 @@ pub struct TractionDecisions {
     pub backing_off_ticks: usize,
     /// Ticks retrying at a lower set-point.
     pub retrying_ticks: usize,
+    /// Ticks retrying on the wheel-rate loops.
+    pub rate_retry_ticks: usize,
     /// |heading correction| per tick (N·m).
     pub heading_correction_nm: Option<Quantiles>,
 }

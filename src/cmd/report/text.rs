@@ -303,8 +303,11 @@ fn traction(s: &mut String, r: &Report) {
         s,
         "traction recoveries",
         format!(
-            "{} started; {} ticks backing off, {} retrying",
-            t.recoveries, t.backing_off_ticks, t.retrying_ticks
+            "{} started; {} ticks backing off, {} retrying, {} of them on wheel rates",
+            t.recoveries,
+            t.backing_off_ticks,
+            t.retrying_ticks + t.rate_retry_ticks,
+            t.rate_retry_ticks
         ),
     );
     labelled(

@@ -14,7 +14,7 @@ use super::recovery::{Recovery, RecoveryParams, RecoveryPhase};
 use super::rolling::RollingMap;
 use super::slowdown::{Slowdown, demand_ratio};
 use super::speed::{SpeedEstimate, low_slip_speed};
-use super::spin::{CAP_FLOOR, CAPPED_SHIFT, STALL_SHIFT, SpinLimiter, slip_ratio};
+use super::spin::{CAP_FLOOR, CAPPED_SHIFT, STALL_SHIFT, SpinLimiter, SpinState, slip_ratio};
 use crate::distribute::distribute;
 use crate::pid::VelocityPid;
 use shm_types::{State, Torques, WHEELS, Wheel, WheelCmd};
@@ -38,6 +38,15 @@ pub const AIR_DAMPING_NM_PER_RAD_S: f64 = 0.05;
 /// rover the limit keeps from climbing is in the end let to push as torque mode does.
 pub const STRICT_ATTEMPTS: u32 = 2;
 
+/// Recovery attempts at one stuck point on the torque split; each further retry, and the
+/// driving after it until the obstacle is cleared ([`super::recovery::CLEAR_M`]), runs on the
+/// wheel-rate loops (`controller.traction_rate_retry`).
+pub const RATE_ATTEMPTS: u32 = 1;
+
+/// `WheelCmd::recovery_phase` of a retry on the wheel-rate loops (after the phases of
+/// [`RecoveryPhase`]).
+pub const RATE_RETRY_PHASE: u32 = 3;
+
 /// Thrust the caps must hold back (sum over the wheels, N·m) before the velocity loop stops
 /// integrating.
 pub const HELD_BACK_NM: f64 = 1e-6;
@@ -57,6 +66,10 @@ pub struct TractionParams {
     pub heading_hold: bool,
     /// `controller.traction_recovery`.
     pub recovery: bool,
+    /// `controller.traction_rate_retry`.
+    pub rate_retry: bool,
+    /// The wheel-rate loops' gains (`controller.kinematic_kp`, `kinematic_ki`).
+    pub rate_gains: (f64, f64),
     /// `controller.traction_spin_slip`.
     pub spin_slip: f64,
     /// `controller.traction_cap_recover_nm_per_s`.
@@ -88,6 +101,8 @@ impl TractionParams {
             slowdown: c.traction_slowdown,
             heading_hold: c.traction_heading_hold,
             recovery: c.traction_recovery,
+            rate_retry: c.traction_rate_retry,
+            rate_gains: (c.kinematic_kp, c.kinematic_ki),
             spin_slip: c.traction_spin_slip,
             cap_recover_nm_per_s: c.traction_cap_recover_nm_per_s,
             mu_init: c.traction_mu_init,
@@ -147,6 +162,10 @@ pub struct Traction {
     slowdown: Slowdown,
     heading: HeadingHold,
     recovery: Recovery,
+    /// Per-wheel rate loops of a retry on rates.
+    wheels: [VelocityPid; WHEELS],
+    /// Whether last tick drove on the wheel-rate loops.
+    on_rates: bool,
     /// Whether the caps held thrust back last tick.
     held_back: bool,
 }
@@ -162,6 +181,8 @@ impl Traction {
             slowdown: Slowdown::new(p.min_scale),
             heading: HeadingHold::new(p.heading_kp, p.heading_max_nm),
             recovery: Recovery::new(p.recovery_params),
+            wheels: std::array::from_fn(|_| VelocityPid::new(p.rate_gains.0, p.rate_gains.1, 0.0)),
+            on_rates: false,
             held_back: false,
             p,
         }
@@ -273,6 +294,20 @@ impl Traction {
             };
         }
         let vd = i.reference * scale;
+        let on_rates = self.p.recovery
+            && self.p.rate_retry
+            && self.recovery.phase() != RecoveryPhase::BackingOff
+            && self.recovery.attempts() > RATE_ATTEMPTS;
+        if on_rates {
+            return self.rate_retry(i, v, spin, mu_hat, scale, out);
+        }
+        if std::mem::take(&mut self.on_rates) {
+            // Back from the rate loops: the velocity loop starts from the mean they applied.
+            let mean = |t: &[f64; WHEELS]| t.iter().sum::<f64>() / WHEELS as f64;
+            let want = mean(&i.applied) - mean(&i.mo);
+            self.velocity
+                .shift_integral(want - self.velocity.integral());
+        }
 
         // The integral does not wind up while the caps hold thrust back that no gripping wheel
         // could take (as of the last tick's caps).
@@ -332,6 +367,47 @@ impl Traction {
         out.heading_correction_nm = heading;
         out.recovery = self.recovery.count();
         out.recovery_phase = self.recovery.phase() as u32;
+        target
+    }
+
+    /// A retry on the wheel-rate loops (and the driving after it until the obstacle is
+    /// cleared): each wheel is driven to its rolling rate at the full (ramped) set-point, as `speed-kinematic` does, starting from the torque it has, so that a
+    /// rover the torque split cannot get past a point has every wheel push up to what its ground
+    /// holds. Returns the target torques and fills `out` as [`Traction::update`] does.
+    fn rate_retry(
+        &mut self,
+        i: &TractionInput<'_>,
+        v: f64,
+        spin: SpinState,
+        mu_hat: [f64; WHEELS],
+        scale: f64,
+        out: &mut WheelCmd,
+    ) -> [f64; WHEELS] {
+        let setpoint = i.map.rates(i.reference);
+        if !std::mem::replace(&mut self.on_rates, true) {
+            // Bumpless: each loop's first output is the torque its wheel has.
+            let kp = self.p.rate_gains.0;
+            for (w, pid) in self.wheels.iter_mut().enumerate() {
+                let error = i.rates[w].map_or(0.0, |omega| setpoint[w] - omega);
+                pid.reset();
+                pid.shift_integral(i.applied[w] - kp * error);
+            }
+        }
+        let limit = self.p.torque_max;
+        let target: [f64; WHEELS] = std::array::from_fn(|w| {
+            self.wheels[w].update(setpoint[w], i.rates[w], i.dt, -limit, limit)
+        });
+        out.mc_nm = 0.0;
+        out.correction_nm = target;
+        out.speed_error_mps = i.reference - v;
+        out.speed_estimate_mps = v;
+        out.wheel_setpoint_rad_s = setpoint;
+        out.spin_flags = spin.spinning | spin.stalled << STALL_SHIFT;
+        out.mu_hat = mu_hat;
+        out.setpoint_scale = scale;
+        out.heading_correction_nm = 0.0;
+        out.recovery = self.recovery.count();
+        out.recovery_phase = RATE_RETRY_PHASE;
         target
     }
 

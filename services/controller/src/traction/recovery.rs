@@ -30,6 +30,15 @@ fn finite_abs(x: f64) -> f64 {
     if x.is_finite() { x.abs() } else { 0.0 }
 }
 
+/// Distance past the point where it last stuck (m) that clears an obstacle: the attempts count
+/// again from 0 only beyond it, and after [`CLEAR_WINDOWS`] windows of driving (the distance is
+/// the speed estimate's, which spinning wheels inflate), so that a rover inching past one stuck
+/// point into the next of the same rough stretch keeps its count.
+pub const CLEAR_M: f64 = 0.25;
+
+/// Windows of `stuck_s` of driving after a retry before its obstacle can be cleared.
+pub const CLEAR_WINDOWS: f64 = 3.0;
+
 /// Rate at which the retry scale climbs back to 1 once past the stuck point (1/s).
 pub const RECOVER_PER_S: f64 = 0.1;
 
@@ -78,6 +87,8 @@ pub struct Recovery {
     count: u32,
     /// Recoveries since the rover last got past the point where it stuck.
     attempts: u32,
+    /// Time driving since the last retry got past its stuck point (s).
+    clear_s: f64,
 }
 
 /// One window of the stuck detection.
@@ -103,6 +114,7 @@ impl Recovery {
             level: 1.0,
             count: 0,
             attempts: 0,
+            clear_s: 0.0,
         }
     }
 
@@ -150,10 +162,16 @@ impl Recovery {
         match self.phase {
             RecoveryPhase::Retrying if self.pos > self.stuck_at + progress => {
                 self.phase = RecoveryPhase::Driving;
-                self.attempts = 0;
+                self.clear_s = 0.0;
             }
             RecoveryPhase::Driving => {
                 self.level = (self.level + RECOVER_PER_S * dt).min(1.0);
+                self.clear_s += dt;
+                if self.pos > self.stuck_at + CLEAR_M
+                    && self.clear_s >= CLEAR_WINDOWS * self.p.stuck_s
+                {
+                    self.attempts = 0;
+                }
             }
             _ => {}
         }
@@ -181,7 +199,8 @@ impl Recovery {
         self.count
     }
 
-    /// Recoveries since the rover last got past the point where it stuck (0 once it has).
+    /// Recoveries since the rover last cleared the point where it stuck ([`CLEAR_M`]; 0 once it
+    /// has).
     pub fn attempts(&self) -> u32 {
         self.attempts
     }
