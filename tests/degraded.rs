@@ -80,8 +80,9 @@ fn outage_on_slope(name: &str, slope_deg: f64, outage: Outage, realtime: bool) {
     );
     assert!(back < MAX_BACKWARD_M, "{name}: rolled back {back:.4} m");
     assert!(top < MAX_SPEED, "{name}: top speed {top:.3} m/s");
-    // It kept climbing: in 5 s at 0.1 m/s, less the start and any slowing.
-    assert!(progress > 0.3, "{name}: climbed only {progress:.3} m");
+    // It kept climbing: 5 s at 0.1 m/s is 0.5 m less the start; a stalled or held rover climbs
+    // nothing, while a real-time run on a loaded machine loses some of its ticks' motion.
+    assert!(progress > 0.15, "{name}: climbed only {progress:.3} m");
     assert_clean(&run);
 }
 

@@ -354,7 +354,8 @@ pub enum CommandStatus {
     Hold = 0,
     /// All inputs fresh.
     Normal = 1,
-    /// The optimiser's output was stale or unusable: equal distribution was used.
+    /// The optimiser's output was stale or unusable: the last usable torques were used, their
+    /// mean following the gravity share of the current attitude.
     Degraded = 2,
 }
 

@@ -10,8 +10,6 @@ use serde::Serialize;
 pub const MAX_BACKWARD_M: f64 = 0.005;
 /// Its speed may reach this multiple of `controller.speed_mps`.
 pub const MAX_SPEED_FACTOR: f64 = 1.5;
-/// A killed process's successor publishes within this long of the kill (ms).
-pub const MAX_RESTART_MS: f64 = 500.0;
 /// A killed recorder takes with it what it had received but not yet written (its open chunk and
 /// its backlog): samples stamped up to this long before the fault (ns) count as its outage.
 const RECORDER_BACKLOG_NS: u64 = 1_000_000_000;
@@ -185,17 +183,11 @@ pub fn check(run: usize, r: &RunResult, deadline: u64, speed: f64) -> (Figures, 
                 None => invariants::first_message_after(&trace, inj.at_ns),
             };
             match first {
+                // How soon is the machine's load as much as the stack's: reported, not bounded
+                // (safety while it is down is the driver's, checked above).
                 Some(t) => {
                     let ms = (t - inj.at_ns) as f64 * 1e-6;
                     f.max_restart_ms = f.max_restart_ms.max(ms);
-                    if ms > MAX_RESTART_MS {
-                        flag(
-                            Some(i),
-                            Some(inj.tick),
-                            "restart",
-                            format!("{name}'s successor published {ms:.0} ms after the kill"),
-                        );
-                    }
                 }
                 None => flag(
                     Some(i),

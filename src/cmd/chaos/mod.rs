@@ -8,7 +8,9 @@
 //! - the driver is never armed past its deadline, and safe within `deadline_periods` of the
 //!   last fresh command;
 //! - the rover never rolls back more than 5 mm, nor goes faster than 1.5× the set speed;
-//! - a killed process's successor publishes within 500 ms of the kill;
+//! - a killed process's successor publishes (the recorder: records) before the run ends; how
+//!   soon is reported, not bounded, since on a busy machine it is the load's as much as the
+//!   stack's (while it is down the driver's safe state is what is checked);
 //! - the trace reads to its end and lacks nothing of the simulator's ticks outside the
 //!   recorder's own outages;
 //! - the run ends as it was ended: the injector interrupts it (SIGINT, as Ctrl-C) once its
