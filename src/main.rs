@@ -22,6 +22,9 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Run a scenario: spawn every enabled process, supervise, stop, print the summary.
+    ///
+    /// Exit status: 0 the run finished and its trace holds all of it; 3 it finished but the
+    /// trace lacks ticks (a recorder outage) or cannot be read; 1 it did not finish, or an error.
     Launch(launcher::LaunchCmd),
     /// Run one process of the stack (the launcher does this for you).
     Run(proc::RunCmd),
@@ -83,7 +86,10 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {}", error_text(&e));
-            std::process::ExitCode::FAILURE
+            match e.downcast_ref::<launcher::IncompleteTrace>() {
+                Some(_) => std::process::ExitCode::from(launcher::IncompleteTrace::EXIT_CODE),
+                None => std::process::ExitCode::FAILURE,
+            }
         }
     }
 }

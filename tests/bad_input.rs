@@ -395,7 +395,7 @@ fn report_of_a_file_it_cannot_use_names_the_file_and_fails() {
         (&empty, "empty"),
         (&text, "not an MCAP file"),
         (&missing, "No such file"),
-        (&unreadable, "Is a directory"),
+        (&unreadable, "it is a directory, not a regular file"),
     ] {
         let (code, out, err) = report(file);
         assert_eq!(code, Some(1), "{}: {out}{err}", file.display());
@@ -406,7 +406,7 @@ fn report_of_a_file_it_cannot_use_names_the_file_and_fails() {
         // The cause is stated once, not repeated by the error chain.
         assert_eq!(
             err.matches("os error").count(),
-            usize::from(file == &missing || file == &unreadable),
+            usize::from(file == &missing),
             "{err}"
         );
     }

@@ -11,8 +11,10 @@
 //! ```
 
 mod error;
+pub mod input;
 mod overrides;
 mod schema;
+mod seed;
 
 pub use error::ConfigError;
 pub use overrides::apply_override;
@@ -22,10 +24,11 @@ use std::path::Path;
 
 /// Reads, overrides and validates a launch file.
 pub fn load(path: &Path, overrides: &[String]) -> Result<LaunchConfig, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Read {
-        file: path.display().to_string(),
-        error,
-    })?;
+    let text =
+        input::read_text(path, input::MAX_TEXT_BYTES).map_err(|error| ConfigError::Read {
+            file: path.display().to_string(),
+            error,
+        })?;
     from_str(&text, &path.display().to_string(), overrides)
 }
 

@@ -71,8 +71,9 @@ pub struct Stack {
     /// Prefix of every shared-memory service name of this run: 1 to [`MAX_PREFIX_LEN`] (64)
     /// ASCII letters, digits, `-` or `_`.
     pub prefix: String,
-    /// Seed of every random generator of the run (noise), any 64-bit value; terrain has its own
-    /// seed.
+    /// Seed of every random generator of the run (noise), any 64-bit value (above
+    /// 9223372036854775807, TOML's largest integer, as a string); terrain has its own seed.
+    #[serde(with = "crate::seed")]
     pub seed: u64,
     /// The run ends when the rover has advanced this far along its start heading, horizontally
     /// (metres, 0 to 10 000; 0 = no distance limit): rolling back and forth does not count.
@@ -390,7 +391,8 @@ pub enum TerrainKind {
 pub struct Terrain {
     /// Which ground to build.
     pub kind: TerrainKind,
-    /// Seed of the terrain generators (any 64-bit value).
+    /// Seed of the terrain generators (any 64-bit value, above 9223372036854775807 as a string).
+    #[serde(with = "crate::seed")]
     pub seed: u64,
     /// Slope of `kind = "slope"` (degrees, −45 to 45, uphill along +x).
     pub slope_deg: f64,

@@ -430,7 +430,7 @@ fn the_file_is_named_for_its_own_values_whatever_the_overrides() {
     .unwrap_err()
     .to_string();
     assert!(
-        msg.starts_with("--set stack.seed=many: invalid type"),
+        msg.starts_with("--set stack.seed=many: invalid value"),
         "{msg}"
     );
 }
@@ -458,4 +458,40 @@ fn every_controller_mode_parses_from_its_own_name() {
     let cfg = from_str("[controller]\nmode = \"traction\"\n", "t.toml", &[]).unwrap();
     assert_eq!(cfg.controller.mode, ControllerMode::Traction);
     assert!(cfg.controller.traction_spin_limit && cfg.controller.traction_recovery);
+}
+
+#[test]
+fn a_seed_takes_the_whole_u64_range_and_round_trips_through_toml() {
+    let max = u64::MAX.to_string();
+    let cfg = from_str("", "s.toml", &[format!("stack.seed={max}")]).unwrap();
+    assert_eq!(cfg.stack.seed, u64::MAX);
+    let file = format!("[stack]\nseed = \"{max}\"\n[terrain]\nseed = 9223372036854775807\n");
+    let cfg = from_str(&file, "s.toml", &[]).unwrap();
+    assert_eq!(
+        (cfg.stack.seed, cfg.terrain.seed),
+        (u64::MAX, i64::MAX as u64)
+    );
+    // The resolved file the children read holds the same seeds.
+    let text = toml::to_string(&cfg).unwrap();
+    let back = from_str(&text, "resolved.toml", &[]).unwrap();
+    assert_eq!(
+        (back.stack.seed, back.terrain.seed),
+        (u64::MAX, i64::MAX as u64)
+    );
+    let msg = rejection("[stack]\nseed = -1\n");
+    assert!(
+        msg.contains("a seed from 0 to 18446744073709551615"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_launch_file_that_is_a_device_is_refused_at_once() {
+    let msg = load(std::path::Path::new("/dev/zero"), &[])
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        msg,
+        "cannot read launch file /dev/zero: it is a character device, not a regular file"
+    );
 }

@@ -23,7 +23,6 @@
 //! [`scan_trace`] and keeps exactly what this reader returns.
 
 use std::collections::BTreeMap;
-use std::fs::File;
 use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
@@ -127,7 +126,8 @@ pub fn scan_trace<E: From<ReadError>>(
         path: path.into(),
         source,
     };
-    let file = File::open(path).map_err(io)?;
+    // Streamed: any size, but only a regular file (a FIFO or a device is refused at once).
+    let file = rover_config::input::open_regular(path, u64::MAX).map_err(io)?;
     let size = file.metadata().map_err(io)?.len();
     scan(BufReader::new(file), path, size, on_message)
 }
@@ -169,13 +169,17 @@ pub struct Trace {
     pub metadata: Vec<MetadataRecord>,
 }
 
-/// Reads every readable message of the file at `path` (see the [module docs](self)).
+/// The largest file [`read_trace`] holds in memory (bytes); [`scan_trace`] streams any size.
+pub const MAX_IN_MEMORY_BYTES: u64 = 2 << 30;
+
+/// Reads every readable message of the file at `path` (see the [module docs](self)): a regular
+/// file of at most [`MAX_IN_MEMORY_BYTES`].
 pub fn read_trace(path: &Path) -> Result<Trace, ReadError> {
     let io = |source| ReadError::Io {
         path: path.into(),
         source,
     };
-    let file = File::open(path).map_err(io)?;
+    let file = rover_config::input::open_regular(path, MAX_IN_MEMORY_BYTES).map_err(io)?;
     let size = file.metadata().map_err(io)?.len();
     Trace::from_reader(BufReader::new(file), path, size)
 }

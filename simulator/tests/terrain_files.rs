@@ -124,6 +124,24 @@ fn bad_heightmaps_name_file_and_line() {
 }
 
 #[test]
+fn a_byte_order_mark_before_the_header_is_accepted() {
+    let (_dir, p) = tmp("bom.csv", "\u{feff}x,z\n-1,0\n8,0.2\n");
+    let t = terrain(TerrainKind::Profile, &p).unwrap();
+    assert!((t.height(8.0, 0.0) - 0.2).abs() < 1e-12);
+    let (_dir, p) = tmp("bom_hm.csv", "\u{feff}0,0\n0.1,0.1\n");
+    assert!(terrain(TerrainKind::Heightmap, &p).is_ok());
+}
+
+#[test]
+fn a_terrain_file_that_is_a_device_is_refused_at_once() {
+    let e = terrain(TerrainKind::Profile, std::path::Path::new("/dev/zero")).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "/dev/zero: cannot read terrain file: it is a character device, not a regular file"
+    );
+}
+
+#[test]
 fn a_missing_file_is_a_read_error_naming_it() {
     let p = PathBuf::from("/nonexistent/terrain.csv");
     let e = terrain(TerrainKind::Profile, &p).unwrap_err();

@@ -55,6 +55,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             &Options {
                 run_dir: None,
                 quiet: true,
+                inputs: Vec::new(),
             },
         )?;
         if !stack.finished() {

@@ -132,6 +132,7 @@ pub fn compare(base: &LaunchConfig, modes: &[ControllerMode], jobs: usize) -> Re
                                 &Options {
                                     run_dir: None,
                                     quiet: true,
+                                    inputs: Vec::new(),
                                 },
                             )
                         }),
@@ -420,6 +421,7 @@ mod tests {
             latency_us: None,
             ticking_wall_s: None,
             trace_gaps: Default::default(),
+            trace_incomplete: None,
             mcap: String::new(),
             trace: String::new(),
             wall_time_s: 1.0,

@@ -128,10 +128,12 @@ pub fn solve_file(
     kind: SolverKind,
 ) -> Result<SolveReport, SolveFileError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| SolveFileError::Read {
-        file: file.clone(),
-        source,
-    })?;
+    let text = rover_config::input::read_text(path, rover_config::input::MAX_TEXT_BYTES).map_err(
+        |source| SolveFileError::Read {
+            file: file.clone(),
+            source,
+        },
+    )?;
     let state = state_file::parse(&text).map_err(|reason| SolveFileError::State {
         file: file.clone(),
         reason,

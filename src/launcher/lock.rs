@@ -1,6 +1,6 @@
-//! One launch per run prefix on this machine: an exclusive `flock` on an owner-only file named
-//! after the prefix, in iceoryx2's root directory (`/tmp/iceoryx2/`, the same for every launch
-//! whatever its environment). The lock is atomic: of launches started together with one prefix,
+//! One launch per run prefix on this machine, and one per trace path: an exclusive `flock` on an
+//! owner-only file named after the prefix, in iceoryx2's root directory (`/tmp/iceoryx2/`, the
+//! same for every launch whatever its environment), and one beside the trace. The lock is atomic: of launches started together with one prefix,
 //! exactly one acquires it, and it is released by the kernel however its holder ends.
 //!
 //! ```ignore
@@ -65,6 +65,54 @@ impl RunLock {
             .mode(0o750)
             .create(&dir)
             .with_context(|| format!("cannot create the lock directory {}", dir.display()))?;
+        match Self::try_acquire(path.clone())? {
+            Some(lock) => Ok(lock),
+            None => bail!(
+                "another run with stack.prefix = \"{prefix}\" is active (it holds {}); \
+                 choose another prefix, e.g. --set stack.prefix={prefix}2",
+                path.display()
+            ),
+        }
+    }
+
+    /// Takes the lock of the trace at `trace` for the run of `prefix` (one run writes a trace
+    /// path at a time: two would interleave their segments in one file), or fails at once
+    /// naming the run that holds it. The lock file, `.<trace name>.lock` beside the trace,
+    /// holds the holder's prefix and PID.
+    pub fn acquire_trace(trace: &Path, prefix: &str) -> Result<RunLock> {
+        let name = trace
+            .file_name()
+            .map_or_else(|| "trace".into(), |n| n.to_string_lossy().into_owned());
+        let path = trace.with_file_name(format!(".{name}.lock"));
+        match Self::try_acquire(path.clone())? {
+            Some(lock) => {
+                let mut f = &lock._locked;
+                f.set_len(0)
+                    .and_then(|()| {
+                        use std::io::Write;
+                        writeln!(f, "stack.prefix = \"{prefix}\", pid {}", std::process::id())
+                    })
+                    .with_context(|| format!("cannot write {}", path.display()))?;
+                Ok(lock)
+            }
+            None => {
+                let holder = std::fs::read_to_string(&path).unwrap_or_default();
+                let holder = match holder.trim() {
+                    "" => "another run".to_string(),
+                    h => format!("the run of {h}"),
+                };
+                bail!(
+                    "recorder.path: `{}` is being written by {holder} (it holds {}); give this \
+                     run a trace of its own, e.g. --set recorder.path=\"runs/{prefix}.mcap\"",
+                    trace.display(),
+                    path.display()
+                )
+            }
+        }
+    }
+
+    /// The lock at `path`, or `None` at once if someone else holds it.
+    fn try_acquire(path: PathBuf) -> Result<Option<RunLock>> {
         loop {
             let file = OpenOptions::new()
                 .read(true)
@@ -74,13 +122,9 @@ impl RunLock {
                 .mode(0o600)
                 .custom_flags(libc::O_CLOEXEC | libc::O_NOFOLLOW)
                 .open(&path)
-                .with_context(|| format!("cannot open the run lock {}", path.display()))?;
+                .with_context(|| format!("cannot open the lock {}", path.display()))?;
             if !try_lock(&file).with_context(|| format!("cannot lock {}", path.display()))? {
-                bail!(
-                    "another run with stack.prefix = \"{prefix}\" is active (it holds {}); \
-                     choose another prefix, e.g. --set stack.prefix={prefix}2",
-                    path.display()
-                );
+                return Ok(None);
             }
             // Locked; but the holder before may have removed the file after this open, and a
             // third launch may hold a new file at the path. Only the file the path names counts.
@@ -89,10 +133,10 @@ impl RunLock {
                 .with_context(|| format!("cannot inspect {}", path.display()))?;
             match std::fs::symlink_metadata(&path) {
                 Ok(now) if now.dev() == held.dev() && now.ino() == held.ino() => {
-                    return Ok(RunLock {
+                    return Ok(Some(RunLock {
                         _locked: file,
                         path,
-                    });
+                    }));
                 }
                 Ok(_) => continue,
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
@@ -137,6 +181,25 @@ mod tests {
         );
         assert!(RunLock::acquire(&prefix("other")).is_ok());
         drop(first);
+    }
+
+    #[test]
+    fn a_trace_path_is_held_by_one_run_and_the_refusal_names_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let trace = dir.path().join("t.mcap");
+        let first = RunLock::acquire_trace(&trace, "a").unwrap();
+        assert_eq!(first.path(), dir.path().join(".t.mcap.lock"));
+        let e = RunLock::acquire_trace(&trace, "b").unwrap_err().to_string();
+        let pid = std::process::id();
+        assert!(
+            e.starts_with(&format!(
+                "recorder.path: `{}` is being written by the run of stack.prefix = \"a\", pid {pid}",
+                trace.display()
+            )),
+            "{e}"
+        );
+        drop(first);
+        assert!(RunLock::acquire_trace(&trace, "b").is_ok());
     }
 
     #[test]

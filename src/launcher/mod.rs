@@ -9,10 +9,12 @@
 //! the trace's tail, removes the run's shared-memory resources and prints the summary.
 
 mod lock;
+mod rundir;
 mod runlog;
 mod starvation;
 mod summary;
 mod supervisor;
+mod trace_path;
 mod watch;
 
 pub use lock::lock_path;
@@ -69,9 +71,12 @@ pub struct Options {
     pub run_dir: Option<PathBuf>,
     /// No live status line.
     pub quiet: bool,
+    /// Files the run reads besides the terrain (the launch file): the trace may not be one.
+    pub inputs: Vec<PathBuf>,
 }
 
-/// Entry point of `rover launch`: exits non-zero unless the run finished.
+/// Entry point of `rover launch`: fails unless the run finished, and with [`IncompleteTrace`]
+/// when it finished but its trace does not hold all of it.
 pub fn run(c: &LaunchCmd) -> Result<()> {
     let cfg = c.launch.load()?;
     let summary = execute(
@@ -79,6 +84,7 @@ pub fn run(c: &LaunchCmd) -> Result<()> {
         &Options {
             run_dir: c.run_dir.clone(),
             quiet: c.quiet,
+            inputs: c.launch.path().into_iter().collect(),
         },
     )?;
     crate::cmd::output::print(&summary.render())?;
@@ -92,8 +98,29 @@ pub fn run(c: &LaunchCmd) -> Result<()> {
             summary.outcome_reason
         );
     }
+    if let Some(why) = &summary.trace_incomplete {
+        return Err(IncompleteTrace(why.clone()).into());
+    }
     Ok(())
 }
+
+/// The run finished but its trace lacks part of it: `rover launch` then exits with
+/// [`IncompleteTrace::EXIT_CODE`], so a script sees it without reading the summary.
+#[derive(Debug)]
+pub struct IncompleteTrace(pub String);
+
+impl IncompleteTrace {
+    /// The exit code of a finished run with an incomplete trace (1 is any other failure).
+    pub const EXIT_CODE: u8 = 3;
+}
+
+impl std::fmt::Display for IncompleteTrace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "run finished, but its trace is incomplete: {}", self.0)
+    }
+}
+
+impl std::error::Error for IncompleteTrace {}
 
 /// Writes a value as pretty JSON, creating the parent directory.
 pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
@@ -107,7 +134,7 @@ pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
 /// Checks what the launch description names on this machine before anything starts: the
 /// terrain (its file, and that it covers the rover's start footprint), the trace's path, the
 /// CPU cores.
-fn check_machine(cfg: &LaunchConfig) -> Result<()> {
+fn check_machine(cfg: &LaunchConfig, inputs: &[PathBuf]) -> Result<()> {
     if matches!(
         cfg.terrain.kind,
         TerrainKind::Profile | TerrainKind::Heightmap
@@ -132,63 +159,41 @@ fn check_machine(cfg: &LaunchConfig) -> Result<()> {
         }
     }
     if cfg.enabled(Process::Recorder) {
-        check_trace_path(Path::new(&cfg.recorder.path))?;
+        let mut inputs = inputs.to_vec();
+        if matches!(
+            cfg.terrain.kind,
+            TerrainKind::Profile | TerrainKind::Heightmap
+        ) {
+            inputs.push(PathBuf::from(&cfg.terrain.file));
+        }
+        trace_path::check(Path::new(&cfg.recorder.path), &inputs)?;
     }
     Ok(())
-}
-
-/// The trace's path must name a file in a directory this user can write (created if missing).
-fn check_trace_path(p: &Path) -> Result<()> {
-    if p.is_dir() || cfg_path_ends_in_separator(p) {
-        bail!(
-            "recorder.path: `{}` is a directory; name the trace file, e.g. `{}`",
-            p.display(),
-            p.join("latest.mcap").display()
-        );
-    }
-    let dir = p
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("recorder.path: cannot create directory {}", dir.display()))?;
-    let probe = dir.join(format!(".rover-write-probe-{}", std::process::id()));
-    std::fs::File::create(&probe).with_context(|| {
-        format!(
-            "recorder.path: cannot write in {} (for `{}`)",
-            dir.display(),
-            p.display()
-        )
-    })?;
-    let _ = std::fs::remove_file(&probe);
-    Ok(())
-}
-
-fn cfg_path_ends_in_separator(p: &Path) -> bool {
-    p.as_os_str().to_string_lossy().ends_with('/')
 }
 
 /// Runs one scenario to its end and returns its summary.
 pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
     let prefix = cfg.stack.prefix.as_str();
-    check_machine(cfg)?;
+    check_machine(cfg, &opts.inputs)?;
     // Held until the run's resources are gone: of two launches with one prefix, one runs.
     let lock = lock::RunLock::acquire(prefix)?;
     tracing::debug!("holding {}", lock.path().display());
+    // Held until the trace is finalized: of two launches with one trace path, one writes it.
+    let _trace_lock = if cfg.enabled(Process::Recorder) {
+        Some(lock::RunLock::acquire_trace(
+            Path::new(&cfg.recorder.path),
+            prefix,
+        )?)
+    } else {
+        None
+    };
     if alive_nodes(prefix) > 0 {
         bail!("another run with stack.prefix = \"{prefix}\" is active; choose another prefix");
     }
     cleanup_run(prefix);
 
-    let (run_dir, temp_dir) = match &opts.run_dir {
-        Some(d) => (d.clone(), false),
-        None => (
-            std::env::temp_dir().join(format!("rover-{prefix}-{}", std::process::id())),
-            true,
-        ),
-    };
-    std::fs::create_dir_all(&run_dir)
-        .with_context(|| format!("creating run directory {}", run_dir.display()))?;
+    let dir = rundir::RunDir::create(opts.run_dir.as_deref(), prefix)?;
+    let run_dir = dir.path().to_path_buf();
     let resolved = run_dir.join("launch.resolved.toml");
     std::fs::write(&resolved, toml::to_string(cfg)?)
         .with_context(|| format!("writing {}", resolved.display()))?;
@@ -256,7 +261,17 @@ pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
         reason => format!("{}: {reason}", end.0.as_str()),
     };
     log.say(tick, level, "run", &outcome);
-    sup.stop_all(DRAIN, GRACE);
+    // A process that dies while the run stops (the recorder during its final drain takes the
+    // run's tail with it) is in the summary: the trace no longer can say so.
+    for (name, how) in sup.stop_all(DRAIN, GRACE) {
+        tracing::warn!("{name} ended uncleanly while the run stopped: {how}");
+        events.push(RunEvent {
+            t_s: started.elapsed().as_secs_f64(),
+            process: name.to_string(),
+            event: "exited".into(),
+            detail: format!("{how}, while the run stopped"),
+        });
+    }
     let wall = started.elapsed().as_secs_f64();
     watch.look()?;
     let restarts: BTreeMap<String, u32> = sup
@@ -271,15 +286,6 @@ pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
     drop(rt);
     let removed = cleanup_run(prefix);
     tracing::debug!("removed {removed} leftover files of the run");
-    if finished && temp_dir {
-        let _ = std::fs::remove_dir_all(&run_dir);
-    } else if !finished {
-        tracing::warn!(
-            "{}: process logs kept in {}",
-            summary.outcome.as_str(),
-            run_dir.display()
-        );
-    }
     if cfg.enabled(Process::Recorder) {
         // Every recorder incarnation wrote its own segment, the last may have been killed: one
         // complete file of all of them, in place of the path.
@@ -297,12 +303,30 @@ pub fn execute(cfg: &LaunchConfig, opts: &Options) -> Result<Summary> {
             }
         }
         match recorder::read_trace(path) {
-            Ok(trace) => summary.add_trace_stats(&trace),
-            Err(e) => tracing::warn!("cannot read the trace for its statistics: {e}"),
+            Ok(trace) => {
+                summary.add_trace_stats(&trace);
+                if let (None, Some(damage)) = (&summary.trace_incomplete, &trace.damage) {
+                    summary.trace_incomplete = Some(format!("it is damaged: {damage}"));
+                }
+            }
+            Err(e) => {
+                tracing::warn!("cannot read the trace for its statistics: {e}");
+                summary.trace_incomplete = Some(format!("it cannot be read: {e}"));
+            }
         }
         if let Err(e) = attach_run_files(cfg, &summary, &run_dir, start_utc_ns) {
             tracing::warn!("cannot attach the run's files to the trace: {e:#}");
         }
+    }
+    // Last: the attachments are drawn in the run directory.
+    if let Some(kept) = dir.close(!finished)
+        && !finished
+    {
+        tracing::warn!(
+            "{}: process logs kept in {}",
+            summary.outcome.as_str(),
+            kept.display()
+        );
     }
     Ok(summary)
 }

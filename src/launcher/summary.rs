@@ -103,6 +103,10 @@ pub struct Summary {
     /// simulator's topics, every tick of the run without one (a lost head or tail too). Topics
     /// without gaps are left out.
     pub trace_gaps: BTreeMap<String, u64>,
+    /// Why the trace does not hold the whole run (ticks of the simulator's topics missing, it is
+    /// damaged, or it cannot be read); absent when it does, or when nothing was recorded.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trace_incomplete: Option<String>,
     /// The MCAP trace (empty when the recorder was disabled).
     pub mcap: String,
     /// What the launcher found of the trace at the end: complete as recorded, repaired (its
@@ -171,6 +175,7 @@ impl Summary {
             latency_us: None,
             ticking_wall_s: None,
             trace_gaps: BTreeMap::new(),
+            trace_incomplete: None,
             trace: String::new(),
             mcap: if cfg.enabled(Process::Recorder) {
                 cfg.recorder.path.clone()
@@ -255,6 +260,15 @@ impl Summary {
             })
             .filter(|(_, missing)| *missing > 0)
             .collect();
+        // The simulator's topics have a sample at every tick, so a tick missing there is the
+        // recorder's loss; the chain's gaps may be a process that was down, recorded faithfully.
+        let lost: Vec<String> = from_simulator
+            .iter()
+            .filter_map(|t| self.trace_gaps.get(*t).map(|n| format!("{n} ticks of {t}")))
+            .collect();
+        if !lost.is_empty() {
+            self.trace_incomplete = Some(format!("{} missing", lost.join(", ")));
+        }
     }
 
     /// The human-readable table.

@@ -414,8 +414,10 @@ impl Supervisor {
     }
 
     /// Stops the named processes: SIGTERM (and SIGCONT, for a paused one) to each process group,
-    /// SIGKILL after `grace`.
-    pub fn stop(&mut self, names: &[Process], grace: Duration) {
+    /// SIGKILL after `grace`. Returns those that did not end cleanly (crashed, killed, or
+    /// killed for not stopping), with how they ended.
+    pub fn stop(&mut self, names: &[Process], grace: Duration) -> Vec<(Process, String)> {
+        let mut unclean = Vec::new();
         for p in self.procs.iter_mut() {
             if names.contains(&p.entry.name) {
                 p.restart_at = None;
@@ -432,13 +434,19 @@ impl Supervisor {
                 }
                 if let Some(c) = p.child.as_mut() {
                     match c.try_wait() {
-                        Ok(Some(_)) | Err(_) => p.child = None,
+                        Ok(Some(status)) => {
+                            if !status.success() {
+                                unclean.push((p.entry.name, status.to_string()));
+                            }
+                            p.child = None;
+                        }
+                        Err(_) => p.child = None,
                         Ok(None) => alive = true,
                     }
                 }
             }
             if !alive {
-                return;
+                return unclean;
             }
             if Instant::now() >= deadline {
                 break;
@@ -454,8 +462,13 @@ impl Supervisor {
                 // SAFETY: as above.
                 unsafe { libc::kill(-(c.id() as i32), libc::SIGKILL) };
                 let _ = c.wait();
+                unclean.push((
+                    p.entry.name,
+                    format!("did not stop within {grace:?}: killed"),
+                ));
             }
         }
+        unclean
     }
 
     /// Stops every process without losing what the recorder has not read yet: the clock
@@ -463,28 +476,29 @@ impl Supervisor {
     /// given `drain` to answer the last tick, then the recorder is stopped (it drains its
     /// buffers while every publisher is still alive: a publisher that exits takes its unread
     /// samples with it), then everything else.
-    pub fn stop_all(&mut self, drain: Duration, grace: Duration) {
+    pub fn stop_all(&mut self, drain: Duration, grace: Duration) -> Vec<(Process, String)> {
         self.pause(&[Process::Simulator, Process::Sensor]);
         std::thread::sleep(drain);
-        self.stop(&[Process::Recorder], grace);
+        let mut unclean = self.stop(&[Process::Recorder], grace);
         let others: Vec<Process> = self
             .procs
             .iter()
             .map(|p| p.entry.name)
             .filter(|&n| n != Process::Recorder)
             .collect();
-        self.stop(&others, grace);
+        unclean.extend(self.stop(&others, grace));
         for p in &mut self.procs {
             if let Some(w) = p.beat.take() {
                 let _ = std::fs::remove_file(&w.file);
             }
         }
+        unclean
     }
 }
 
 impl Drop for Supervisor {
     fn drop(&mut self) {
-        self.stop_all(Duration::ZERO, Duration::from_secs(2));
+        let _ = self.stop_all(Duration::ZERO, Duration::from_secs(2));
     }
 }
 

@@ -121,13 +121,19 @@ impl Run {
 
     /// Waits for the background launcher (bounded) and returns (success, stdout, stderr).
     pub fn wait(&mut self, limit: Duration) -> (bool, String, String) {
+        let (code, out, err) = self.wait_code(limit);
+        (code == Some(0), out, err)
+    }
+
+    /// As [`Run::wait`], with the launcher's exit code (`None`: ended by a signal).
+    pub fn wait_code(&mut self, limit: Duration) -> (Option<i32>, String, String) {
         let mut child = self.child.take().expect("no run in progress");
         let start = Instant::now();
         loop {
             if let Some(_status) = child.try_wait().unwrap() {
                 let out = child.wait_with_output().unwrap();
                 return (
-                    out.status.success(),
+                    out.status.code(),
                     String::from_utf8_lossy(&out.stdout).into(),
                     String::from_utf8_lossy(&out.stderr).into(),
                 );

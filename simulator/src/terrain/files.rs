@@ -21,31 +21,19 @@ pub const MAX_PROFILE_X_M: f64 = 1000.0;
 /// rounding of decimal x values).
 pub const PROFILE_STEP_M: (f64, f64) = (0.001, 100.0);
 
-/// Reads a terrain file of at most [`MAX_FILE_BYTES`].
+/// Reads a terrain file: a regular file of at most [`MAX_FILE_BYTES`] (a FIFO or a device is
+/// refused at once).
 pub(super) fn read_limited(path: &Path) -> Result<String, SimError> {
-    let meta = std::fs::metadata(path).map_err(|source| SimError::Read {
-        file: path.to_path_buf(),
-        source,
-    })?;
-    if meta.len() > MAX_FILE_BYTES {
-        return Err(SimError::file(
-            path,
-            0,
-            format!(
-                "file too large: {} bytes (at most {MAX_FILE_BYTES})",
-                meta.len()
-            ),
-        ));
-    }
-    std::fs::read_to_string(path).map_err(|source| SimError::Read {
+    rover_config::input::read_text(path, MAX_FILE_BYTES).map_err(|source| SimError::Read {
         file: path.to_path_buf(),
         source,
     })
 }
 
 /// Lines that carry data: 1-based line number and trimmed text; blank lines and `#` comments
-/// are skipped.
+/// are skipped, and so is a UTF-8 byte-order mark before the first line (spreadsheets write one).
 fn data_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     text.lines()
         .enumerate()
         .map(|(i, l)| (i + 1, l.trim()))

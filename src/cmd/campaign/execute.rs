@@ -186,6 +186,7 @@ fn run_one(
         &Options {
             run_dir: None,
             quiet: true,
+            inputs: Vec::new(),
         },
     )?;
     if summary.outcome == Outcome::Interrupted {

@@ -135,7 +135,7 @@ fn friction_label(mu: f64) -> String {
 impl SpecFile {
     /// Reads and checks a campaign file.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
+        let text = rover_config::input::read_text(path, rover_config::input::MAX_TEXT_BYTES)
             .with_context(|| format!("reading campaign file {}", path.display()))?;
         let spec: SpecFile =
             toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
