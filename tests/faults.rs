@@ -425,8 +425,18 @@ fn a_recorder_killed_for_good_leaves_a_trace_that_reads_to_its_end() {
     );
     let t = trace(&run);
     let ticks = t.ticks("sim/truth");
-    assert_eq!(ticks.first(), Some(&0));
-    assert!(ticks.len() > 100, "{} ticks", ticks.len());
+    // What the dead recorder had flushed is kept from tick 0 on (how much that is depends on
+    // how far behind a loaded machine kept it), and the summary counts the rest exactly.
+    if let Some(first) = ticks.first() {
+        assert_eq!(*first, 0);
+    }
+    let missing = run.summary()["trace_gaps"]["sim/truth"].as_u64().unwrap();
+    assert_eq!(
+        ticks.len() as u64 + missing,
+        run.summary()["ticks"].as_u64().unwrap(),
+        "{}",
+        run.summary()
+    );
     assert!(
         run.summary()["trace"]
             .as_str()

@@ -9,8 +9,9 @@
 //!   `viewer.pace` × real time, and the simulator waits while it is more than
 //!   [`VIEWER_MAX_LAG`] ticks ahead of the newest tick served (`viewer/progress`).
 //!
-//! Both report a [`RecorderProgress`], and the same rules hold for each: one that has not
-//! reported is not waited for; `written` 0 from the viewer (it stopped pacing) ends any wait for
+//! Both report a [`RecorderProgress`], and the same rules hold for each: a viewer that has not
+//! reported is not waited for, a recorder that has not is taken for a new incarnation (its taps
+//! were connected at the start-up barrier); `written` 0 from the viewer (it stopped pacing) ends any wait for
 //! it, while `written` 0 from a recorder (a new incarnation, which records from the tick it
 //! subscribed at) counts as progress up to the tick the simulator first saw it at, so that a
 //! recorder busy with its first samples still holds the clock; one that makes no progress for its
@@ -117,8 +118,13 @@ impl Follower {
         let mut since = Instant::now();
         let mut seen = None;
         loop {
-            let Some(p) = self.progress.latest()? else {
-                return Ok(());
+            let p = match self.progress.latest()? {
+                Some(p) => p,
+                // A recorder not heard from yet (its first report may precede this process's
+                // subscription, or be slow on a loaded machine) is a new incarnation: its taps
+                // were connected at the start-up barrier, and their buffers hold only so much.
+                None if self.waits_when_new => RecorderProgress::default(),
+                None => return Ok(()),
             };
             let incarnation = p.header.incarnation;
             let done = match self.new_at {

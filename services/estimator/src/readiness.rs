@@ -14,10 +14,12 @@
 //! samples steady.
 //!
 //! The window starts again on a new input incarnation (the sensor process restarted), a tick
-//! that does not advance, a gap of more than [`GAP_TICKS`] ticks, or a sample without the IMU
-//! or the wheels' speed: what the window holds is then from another moment. A valid estimate
-//! also lapses when the wheels give no speed for more than [`LOST_ODOMETRY_TICKS`] samples in
-//! a row; single samples without one (a repeated encoder reading in real time) do not matter.
+//! that does not advance, a gap of more than [`GAP_TICKS`] ticks, or a sample without the IMU:
+//! what the window holds is then from another moment. A sample without the wheels' speed (the
+//! sensor read the same hardware sample twice, as a late plant or a real encoder's slower rate
+//! makes it do) adds nothing and takes nothing away; the wheels silent for more than
+//! [`LOST_ODOMETRY_TICKS`] samples in a row start the window again, and make a valid estimate
+//! lapse.
 
 use crate::attitude::{G, accel_attitude};
 use shm_types::{EstimateStatus, NotReady};
@@ -309,7 +311,9 @@ impl Readiness {
             return None;
         };
         let Some(v) = odometry else {
-            self.restart_window(NotReady::NoOdometry);
+            if self.without_odometry > LOST_ODOMETRY_TICKS {
+                self.restart_window(NotReady::NoOdometry);
+            }
             return None;
         };
         if s.quantum.is_finite() && s.quantum >= 0.0 {
@@ -508,12 +512,11 @@ mod tests {
     #[test]
     fn a_spoiled_sample_keeps_the_estimate_unready_for_one_window() {
         // Rotation or a bump stays in the sliding window until it has passed; a sample without
-        // the wheels or the IMU starts the window again. Either way: five clean samples later.
+        // the IMU starts the window again. Either way: five clean samples later.
         type Spoil = fn(&mut Sample);
-        let spoils: [(Spoil, NotReady); 4] = [
+        let spoils: [(Spoil, NotReady); 3] = [
             (|s| s.gyro = Some([0.0, 1.0, 0.0]), NotReady::Rotation),
             (|s| s.accel = Some([0.0, 0.0, 1.3 * G]), NotReady::Gravity),
-            (|s| s.odometry = None, NotReady::NoOdometry),
             (|s| s.gyro = None, NotReady::NoImu),
         ];
         for (spoil, want) in spoils {
@@ -530,6 +533,40 @@ mod tests {
             }
             assert!(r.update(&at_rest(9, 0.0)).is_some(), "{want:?}");
         }
+    }
+
+    #[test]
+    fn samples_without_the_wheels_speed_neither_fill_nor_empty_the_window() {
+        // A repeated hardware sample every other tick (a plant slower than the metronome):
+        // ready after five samples with odometry, as without the repeats.
+        let mut r = Readiness::new(5, NOISE);
+        let mut k = 0;
+        for _ in 0..4 {
+            r.update(&at_rest(k, 0.0));
+            let mut s = at_rest(k + 1, 0.0);
+            s.odometry = None;
+            assert_eq!(r.update(&s), None);
+            k += 2;
+        }
+        assert_eq!(r.status(), EstimateStatus::Initialising);
+        assert!(r.update(&at_rest(k, 0.0)).is_some());
+        // Silent wheels for longer than LOST_ODOMETRY_TICKS empty it: NoOdometry, then a
+        // whole window again.
+        let mut r = Readiness::new(5, NOISE);
+        for k in 0..4 {
+            r.update(&at_rest(k, 0.0));
+        }
+        for k in 4..5 + u64::from(LOST_ODOMETRY_TICKS) {
+            let mut s = at_rest(k, 0.0);
+            s.odometry = None;
+            r.update(&s);
+        }
+        assert_eq!(r.verdict().criterion, NotReady::NoOdometry);
+        let k0 = 5 + u64::from(LOST_ODOMETRY_TICKS);
+        for k in k0..k0 + 4 {
+            assert_eq!(r.update(&at_rest(k, 0.0)), None, "tick {k}");
+        }
+        assert!(r.update(&at_rest(k0 + 4, 0.0)).is_some());
     }
 
     #[test]
