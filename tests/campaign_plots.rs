@@ -1,6 +1,6 @@
 //! The PNG plots of `rover campaign`: a small campaign of real runs writes Figs. 6 and 7 from
 //! its figure run's traces and the ratio and friction plots from its rows, each a 1000 × 600
-//! image that decodes and is not blank; without the traces it still writes the other two.
+//! image that decodes and is not blank; without the traces it still writes the other three.
 
 mod common;
 
@@ -8,12 +8,13 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 /// Every plot of a campaign with a figure run.
-const PLOTS: [&str; 5] = [
+const PLOTS: [&str; 6] = [
     "fig6_trajectory.png",
     "fig7_slip.png",
     "fig7_rear_slip.png",
     "ratio_by_terrain.png",
     "slip_vs_friction.png",
+    "completion_vs_friction.png",
 ];
 
 /// Longest a campaign of the test may take.

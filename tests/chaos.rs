@@ -1,6 +1,6 @@
-//! A short seeded fault campaign as part of the suite: every process but the simulator killed
-//! and stopped for 2 s, in lockstep and in real time, with `rover chaos` checking the safety
-//! invariants of every run from its trace.
+//! A short seeded fault campaign as part of the suite: every process but the simulator killed,
+//! stopped for 2 s and killed with another, in lockstep and in real time, with `rover chaos`
+//! checking the safety invariants of every run from its trace.
 
 mod common;
 
@@ -42,7 +42,7 @@ fn a_short_campaign_kills_and_stops_every_process_in_both_modes_without_a_violat
             "--runs",
             "2",
             "--faults",
-            "24",
+            "36",
             "--seed",
             "1",
         ])
@@ -59,10 +59,10 @@ fn a_short_campaign_kills_and_stops_every_process_in_both_modes_without_a_violat
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(s["violations"], serde_json::json!([]), "{s}");
-    assert_eq!(s["faults"], 24);
+    assert_eq!(s["faults"], 36);
     assert_eq!(s["runs"], 2);
     // Every fault restarts at least one process (a 2 s stop is past the hang timeout).
-    assert!(s["restarts"].as_u64().unwrap() >= 24, "{s}");
+    assert!(s["restarts"].as_u64().unwrap() >= 36, "{s}");
     assert!(s["max_time_to_safe_periods"].as_u64().unwrap() <= 2);
     assert!(s["max_backward_m"].as_f64().unwrap() <= 0.005);
     // Restart time is reported (not bounded: it is the machine's load as much as the stack's).
@@ -91,6 +91,12 @@ fn a_short_campaign_kills_and_stops_every_process_in_both_modes_without_a_violat
             );
             assert!(
                 faults.contains(&format!("stop 2.00 s {p}").as_str()),
+                "{mode}: {faults:?}"
+            );
+            assert!(
+                faults
+                    .iter()
+                    .any(|f| f.starts_with("kill pair") && f.contains(p.name())),
                 "{mode}: {faults:?}"
             );
         }

@@ -473,17 +473,24 @@ fn realtime_run_keeps_the_control_rate() {
     assert!(s["missed_deadlines"].as_u64().is_some());
 
     let trace = recorder::read_trace(&run.mcap()).unwrap();
-    // The speed is held: the median over the middle half of the run is within 5% of 0.1 m/s.
-    // (The run's length also counts the start, and every deadline a loaded machine misses
-    // makes the driver brake to a stop.)
-    let mut speeds: Vec<f64> = trace
-        .messages("sim/truth")
+    // The speed is held: the median over the middle half of the run is within 5% of 0.1 m/s,
+    // over the ticks whose last half second the driver's torques drove (every deadline a loaded
+    // machine misses makes the driver brake, and the rover then speeds up again).
+    let truth = trace.messages("sim/truth");
+    let commanded: Vec<bool> = truth
         .iter()
-        .map(|m| m.value["speed_mps"].as_f64().unwrap())
+        .map(|m| m.value["actuation"] == "Commanded")
         .collect();
-    let n = speeds.len();
-    let mut middle = speeds.split_off(n / 4);
-    middle.truncate(n / 2);
+    let n = truth.len();
+    let mut middle: Vec<f64> = (n / 4..3 * n / 4)
+        .filter(|&i| commanded[i.saturating_sub(50)..=i].iter().all(|&c| c))
+        .map(|i| truth[i].value["speed_mps"].as_f64().unwrap())
+        .collect();
+    assert!(
+        middle.len() > n / 8,
+        "{} of {n} ticks driven throughout",
+        middle.len()
+    );
     middle.sort_by(f64::total_cmp);
     let median = middle[middle.len() / 2];
     assert!((median - 0.1).abs() < 0.005, "median speed {median} m/s");

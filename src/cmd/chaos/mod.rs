@@ -1,7 +1,8 @@
 //! `rover chaos`: a seeded fault campaign against whole stacks, with the safety invariants
 //! checked from each run's trace and summary.
 //!
-//! It runs `--runs` stacks (alternately lockstep and real time) of the launch description and
+//! It runs `--runs` stacks (lockstep and real time in turn, or one of them: `--mode`) of the
+//! launch description (`--set terrain.kind=slope` and the like for other ground) and
 //! injects `--faults` faults in all into them by PID: SIGKILL, SIGSTOP for a while then SIGCONT,
 //! and SIGKILL of two processes at once, going round the sensor, estimator, optimiser,
 //! controller, motor driver and recorder ([`plan`]). Then, per run ([`check`]):
@@ -35,9 +36,12 @@ use std::time::Duration;
 pub struct ChaosArgs {
     #[command(flatten)]
     launch: LaunchArgs,
-    /// Stacks to run, alternately lockstep and real time.
+    /// Stacks to run, in the time modes of `--mode` in turn.
     #[arg(long, default_value_t = 2)]
     runs: usize,
+    /// Time modes of the runs: `both` alternates lockstep and real time.
+    #[arg(long, value_enum, default_value_t = ModeChoice::Both)]
+    mode: ModeChoice,
     /// Faults to inject in all, shared out over the runs.
     #[arg(long, default_value_t = 12)]
     faults: usize,
@@ -53,6 +57,28 @@ pub struct ChaosArgs {
     /// Also write the campaign's results as JSON to this file.
     #[arg(long, value_name = "PATH")]
     summary_json: Option<PathBuf>,
+}
+
+/// `--mode`: which time modes the runs use.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModeChoice {
+    /// Every run lockstep.
+    Lockstep,
+    /// Every run real time.
+    Realtime,
+    /// Lockstep and real time in turn.
+    Both,
+}
+
+impl ModeChoice {
+    fn modes(self) -> Vec<rover_config::TimeMode> {
+        use rover_config::TimeMode::{Lockstep, Realtime};
+        match self {
+            Self::Lockstep => vec![Lockstep],
+            Self::Realtime => vec![Realtime],
+            Self::Both => vec![Lockstep, Realtime],
+        }
+    }
 }
 
 /// One run's line of the results.
@@ -95,7 +121,7 @@ pub fn run(args: &ChaosArgs) -> Result<()> {
     }
     let cfg = args.launch.load()?;
     let stop = args.stop_s.map(Duration::from_secs_f64);
-    let plans = plan::plan(args.runs, args.faults, args.seed, stop);
+    let plans = plan::plan(args.runs, args.faults, args.seed, stop, &args.mode.modes());
     let mut launch: Vec<String> = args
         .launch
         .path()

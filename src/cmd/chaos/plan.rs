@@ -2,9 +2,11 @@
 //! which processes, in order.
 //!
 //! Faults go round the six processes that may fail without ending the run (the simulator's death
-//! ends it), in a new seeded order each round, and their kind cycles by round: a kill, a stop
-//! for a while, a kill of two processes at once. So `k` faults of one run reach every process
-//! ⌈k/6⌉ or ⌊k/6⌋ times, and 18 faults give each process each kind once.
+//! ends it), in a new seeded order each round, and each process's faults cycle through the kinds
+//! (a kill, a stop for a while, a kill of two processes at once) from where its place in the
+//! first round puts it, so every kind, double kills too, comes from the first round on. So `k`
+//! faults of one run reach every process ⌈k/6⌉ or ⌊k/6⌋ times, and 18 faults give each process
+//! each kind once.
 
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
@@ -68,9 +70,15 @@ pub struct RunPlan {
 }
 
 /// The plan of `runs` runs sharing `faults` faults (the first runs take one more when they do
-/// not divide), alternating lockstep and real time, seeded by `seed`; `stop` fixes the
+/// not divide), in the time modes of `modes` in turn, seeded by `seed`; `stop` fixes the
 /// duration of every stop (random within 0.1–2.5 s otherwise).
-pub fn plan(runs: usize, faults: usize, seed: u64, stop: Option<Duration>) -> Vec<RunPlan> {
+pub fn plan(
+    runs: usize,
+    faults: usize,
+    seed: u64,
+    stop: Option<Duration>,
+    modes: &[TimeMode],
+) -> Vec<RunPlan> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..runs)
         .map(|r| {
@@ -78,13 +86,23 @@ pub fn plan(runs: usize, faults: usize, seed: u64, stop: Option<Duration>) -> Ve
             let mut list = Vec::with_capacity(n);
             let all = targets();
             let mut order = all.clone();
+            // Per process: the kind its next fault is (0 kill, 1 stop, 2 kill pair).
+            let mut next_kind: Vec<usize> = vec![0; all.len()];
             for i in 0..n {
-                let round = i / order.len();
                 if i % order.len() == 0 {
                     order.shuffle(&mut rng);
+                    if i == 0 {
+                        for (place, t) in order.iter().enumerate() {
+                            let k = all.iter().position(|a| a == t).unwrap_or(0);
+                            next_kind[k] = place % 3;
+                        }
+                    }
                 }
                 let target = order[i % order.len()];
-                let kind = match round % 3 {
+                let k = all.iter().position(|a| *a == target).unwrap_or(0);
+                let this_kind = next_kind[k];
+                next_kind[k] = (this_kind + 1) % 3;
+                let kind = match this_kind {
                     0 => Kind::Kill,
                     1 => Kind::Stop(stop.unwrap_or_else(|| {
                         Duration::from_secs_f64(rng.random_range(STOP_RANGE_S.0..STOP_RANGE_S.1))
@@ -99,11 +117,10 @@ pub fn plan(runs: usize, faults: usize, seed: u64, stop: Option<Duration>) -> Ve
                 list.push(Fault { kind, targets });
             }
             RunPlan {
-                mode: if r % 2 == 0 {
-                    TimeMode::Lockstep
-                } else {
-                    TimeMode::Realtime
-                },
+                mode: modes
+                    .get(r % modes.len().max(1))
+                    .copied()
+                    .unwrap_or_default(),
                 faults: list,
             }
         })
@@ -114,9 +131,11 @@ pub fn plan(runs: usize, faults: usize, seed: u64, stop: Option<Duration>) -> Ve
 mod tests {
     use super::*;
 
+    const BOTH: [TimeMode; 2] = [TimeMode::Lockstep, TimeMode::Realtime];
+
     #[test]
     fn faults_are_shared_out_alternate_modes_and_reach_every_process() {
-        let p = plan(3, 40, 1, None);
+        let p = plan(3, 40, 1, None, &BOTH);
         assert_eq!(
             p.iter().map(|r| r.faults.len()).collect::<Vec<_>>(),
             [14, 13, 13]
@@ -146,17 +165,29 @@ mod tests {
 
     #[test]
     fn eighteen_faults_give_each_process_each_kind_and_a_seed_gives_one_plan() {
-        let p = plan(1, 18, 7, Some(Duration::from_secs(2)));
+        let p = plan(1, 18, 7, Some(Duration::from_secs(2)), &BOTH);
         for t in targets() {
-            let kinds: Vec<_> = p[0]
+            let mut kinds: Vec<_> = p[0]
                 .faults
                 .iter()
                 .filter(|f| f.targets[0] == t)
                 .map(|f| f.kind.name())
                 .collect();
-            assert_eq!(kinds, ["kill", "stop 2.00 s", "kill pair"], "{t}");
+            kinds.sort();
+            assert_eq!(kinds, ["kill", "kill pair", "stop 2.00 s"], "{t}");
         }
-        assert_eq!(plan(2, 30, 5, None), plan(2, 30, 5, None));
-        assert_ne!(plan(2, 30, 5, None), plan(2, 30, 6, None));
+        assert_eq!(plan(2, 30, 5, None, &BOTH), plan(2, 30, 5, None, &BOTH));
+        assert_ne!(plan(2, 30, 5, None, &BOTH), plan(2, 30, 6, None, &BOTH));
+    }
+
+    #[test]
+    fn every_kind_comes_in_the_first_round_and_modes_follow_the_choice() {
+        for seed in 0..20 {
+            let p = plan(1, 6, seed, None, &BOTH);
+            let pairs = p[0].faults.iter().filter(|f| f.kind == Kind::KillPair);
+            assert_eq!(pairs.count(), 2, "seed {seed}");
+        }
+        let p = plan(3, 9, 1, None, &[TimeMode::Realtime]);
+        assert!(p.iter().all(|r| r.mode == TimeMode::Realtime));
     }
 }

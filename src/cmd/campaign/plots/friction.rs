@@ -1,4 +1,5 @@
-//! `slip_vs_friction.png`: the median S and interquartile range per mode and friction.
+//! The plots against friction: `slip_vs_friction.png` (the median S and interquartile range per
+//! mode) and `completion_vs_friction.png` (the share of runs finished per mode).
 
 use super::*;
 
@@ -95,6 +96,77 @@ pub(super) fn slip_vs_friction(
         entries.push(("and replicates; bars: the".to_owned(), Mark::Note));
         entries.push(("quartiles; modes set apart".to_owned(), Mark::Note));
         entries.push(("around each friction".to_owned(), Mark::Note));
+        side_legend(&legend, "mode", &entries)
+    })?;
+    Ok(Some(drawn))
+}
+
+/// `completion_vs_friction.png`: per mode and friction, the share of its runs that finished
+/// (every terrain of that friction), so a mode that stalls or falls off shows where.
+pub(super) fn completion_vs_friction(
+    dir: &Path,
+    rows: &[RunRow],
+    modes: &[String],
+) -> Result<Option<PathBuf>> {
+    let path = dir.join("completion_vs_friction.png");
+    // (mode index, friction) → (finished, runs).
+    let mut counts: BTreeMap<(usize, u64), (usize, usize)> = BTreeMap::new();
+    for r in rows.iter().filter(|r| r.friction.is_finite()) {
+        let m = modes.iter().position(|m| *m == r.mode).unwrap_or(0);
+        let c = counts.entry((m, r.friction.to_bits())).or_default();
+        c.0 += usize::from(r.outcome == stats::FINISHED);
+        c.1 += 1;
+    }
+    if counts.is_empty() {
+        tracing::warn!("{} is not drawn: no runs", path.display());
+        return Ok(None);
+    }
+    let mut frictions: Vec<f64> = counts.keys().map(|k| f64::from_bits(k.1)).collect();
+    frictions.sort_by(f64::total_cmp);
+    frictions.dedup();
+    let gap = frictions
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min);
+    let gap = if gap.is_finite() { gap } else { 0.2 };
+    let mut drawn_modes: Vec<usize> = counts.keys().map(|k| k.0).collect();
+    drawn_modes.dedup();
+    let spread = 0.25 * gap;
+    let offset = |m: usize| {
+        let k = drawn_modes.iter().position(|d| *d == m).unwrap_or(0);
+        (k as f64 + 0.5) / drawn_modes.len() as f64 * spread - spread / 2.0
+    };
+    let (x0, x1) = padded(frictions[0], frictions[frictions.len() - 1], 0.1, 0.5 * gap);
+    let drawn = render(&path, |root| {
+        let (plot, legend) = layout(root, "Runs finished against friction, per mode")?;
+        let x_axis = Ticked::linear(x0..x1, frictions.clone());
+        let y_axis = Ticked::linear(-0.02..1.05, vec![0.0, 0.25, 0.5, 0.75, 1.0]);
+        let mut chart = chart_builder(&plot, 60).build_cartesian_2d(x_axis, y_axis)?;
+        draw_mesh(
+            &mut chart,
+            "ground friction coefficient µ",
+            "share of runs finished",
+            None,
+        )?;
+        let mut entries = Vec::new();
+        for &m in &drawn_modes {
+            let mode = &modes[m];
+            let points: Vec<(f64, f64)> = counts
+                .iter()
+                .filter(|(k, _)| k.0 == m)
+                .map(|(k, (done, runs))| {
+                    (f64::from_bits(k.1) + offset(m), *done as f64 / *runs as f64)
+                })
+                .collect();
+            let style = line_style(modes, mode);
+            let filled = colour(modes, mode).filled();
+            chart.draw_series(points.iter().map(|p| Circle::new(*p, 4, filled)))?;
+            chart.draw_series(LineSeries::new(points.iter().copied(), style))?;
+            entries.push((mode.clone(), Mark::Line(style)));
+        }
+        entries.push(("share over every terrain".to_owned(), Mark::Note));
+        entries.push(("of that friction; modes set".to_owned(), Mark::Note));
+        entries.push(("apart around each friction".to_owned(), Mark::Note));
         side_legend(&legend, "mode", &entries)
     })?;
     Ok(Some(drawn))

@@ -128,5 +128,6 @@ pub fn write_plots(
     }
     written.extend(ratio_by_terrain(dir, rows, stats, &modes)?);
     written.extend(slip_vs_friction(dir, rows, &modes)?);
+    written.extend(completion_vs_friction(dir, rows, &modes)?);
     Ok(written)
 }

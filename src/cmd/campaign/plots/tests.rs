@@ -129,7 +129,8 @@ fn every_plot_is_written_from_rows_and_traces() {
             "fig7_slip.png",
             "fig7_rear_slip.png",
             "ratio_by_terrain.png",
-            "slip_vs_friction.png"
+            "slip_vs_friction.png",
+            "completion_vs_friction.png"
         ]
     );
     for p in &written {
@@ -163,7 +164,13 @@ fn plots_without_data_are_skipped() {
     // Torque alone: the friction plot, but no pair to compare.
     let rows: Vec<RunRow> = rows().into_iter().filter(|r| r.mode == "torque").collect();
     let written = write_plots(&dir, &rows, &st, &modes(), None).unwrap();
-    assert_eq!(written, [dir.join("slip_vs_friction.png")]);
+    assert_eq!(
+        written,
+        [
+            dir.join("slip_vs_friction.png"),
+            dir.join("completion_vs_friction.png")
+        ]
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

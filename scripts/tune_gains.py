@@ -1,19 +1,24 @@
 #!/usr/bin/env python3
-"""Tunes the per-wheel speed PI gains of the speed baselines on the tuning terrains.
+"""Tunes the PI gains of every controller mode on the tuning terrains.
 
-One procedure for every speed controller: for each gain family, a grid of (kp, ki) runs the
-tuning campaign (campaigns/tuning.toml: terrains whose seeds no test campaign uses) with the
-family's modes, and the gains with the lowest median total slip S win, among those whose every
-run finished at a mean speed of at least 90 % of the set speed on every terrain that torque
-control finishes (a terrain no controller crosses says nothing about gains). Families:
+One procedure for every mode: for each gain family, a grid of (kp, ki) runs the tuning campaign
+(campaigns/tuning.toml: terrains whose seeds no test campaign uses) with the family's modes and
+a reference mode whose gains the family does not touch, and the gains with the lowest median
+total slip S win, among those whose every run finished at a mean speed of at least 90 % of the
+set speed on every terrain the reference finishes (a terrain no controller crosses says nothing
+about gains). Families (reference in brackets):
 
-  wheel      controller.wheel_kp / wheel_ki            speed, speed-sync
+  wheel      controller.wheel_kp / wheel_ki            speed, speed-sync [torque]
   kinematic  controller.kinematic_kp / kinematic_ki    speed-kinematic, speed-kinematic-limited
+                                                       [torque]
+  velocity   controller.kp / ki (the body-speed PID    torque, torque-equal [speed-kinematic]
+             whose correction Mc is distributed by
+             normal force)
 
 Each grid point is a `rover campaign` in OUT/<family>-kp<kp>-ki<ki> (resumable: a re-run skips
 what is done). Prints a Markdown table per family and the chosen gains.
 
-  scripts/tune_speed_gains.py [--out runs/tune] [--rover target/release/rover] [--family wheel]
+  scripts/tune_gains.py [--out runs/tune] [--rover target/release/rover] [--family wheel]
 """
 
 import argparse
@@ -23,23 +28,47 @@ import statistics
 import subprocess
 import sys
 
+# family: (keys, modes, reference mode, kp grid, ki grid); the wheel gains in N·m per rad/s
+# (and per rad), the body-speed gains in N·m per m/s (and per m).
+WHEEL_KP = [0.05, 0.1, 0.2, 0.4, 0.8]
+WHEEL_KI = [0.25, 0.5, 1.5, 4.5, 13.5]
 FAMILIES = {
-    "wheel": (("controller.wheel_kp", "controller.wheel_ki"), ("speed", "speed-sync")),
+    "wheel": (
+        ("controller.wheel_kp", "controller.wheel_ki"),
+        ("speed", "speed-sync"),
+        "torque",
+        WHEEL_KP,
+        WHEEL_KI,
+    ),
     "kinematic": (
         ("controller.kinematic_kp", "controller.kinematic_ki"),
         ("speed-kinematic", "speed-kinematic-limited"),
+        "torque",
+        WHEEL_KP,
+        WHEEL_KI,
+    ),
+    "velocity": (
+        ("controller.kp", "controller.ki"),
+        ("torque", "torque-equal"),
+        "speed-kinematic",
+        [1.5, 3.0, 6.0],
+        [3.0, 6.0, 12.0, 24.0],
     ),
 }
-KP = [0.05, 0.1, 0.2, 0.4, 0.8]
-KI = [0.25, 0.5, 1.5, 4.5, 13.5]
+# The units of each family's kp and ki, for the table.
+UNITS = {
+    "wheel": ("N·m·s/rad", "N·m/rad"),
+    "kinematic": ("N·m·s/rad", "N·m/rad"),
+    "velocity": ("N·m·s/m", "N·m/m"),
+}
 SPEED_MPS = 0.1
 MIN_SPEED_FRACTION = 0.9
 
 
-def run_point(rover, spec, out, keys, modes, kp, ki):
+def run_point(rover, spec, out, keys, modes, reference, kp, ki):
     d = os.path.join(out, f"{modes[0]}-kp{kp}-ki{ki}")
     cmd = [
-        rover, "campaign", spec, "--out", d, "--quiet", "--modes", ",".join(("torque",) + modes),
+        rover, "campaign", spec, "--out", d, "--quiet", "--modes", ",".join((reference,) + modes),
         "--set", f"{keys[0]}={kp}", "--set", f"{keys[1]}={ki}",
     ]
     # A campaign whose runs did not all finish still writes runs.csv and exits 0; a launch
@@ -50,7 +79,7 @@ def run_point(rover, spec, out, keys, modes, kp, ki):
     passable = {
         (r["terrain"], r["seed"], r["friction"], r["replicate"])
         for r in every
-        if r["mode"] == "torque" and r["outcome"] == "finished"
+        if r["mode"] == reference and r["outcome"] == "finished"
     }
     rows = [
         r for r in every
@@ -85,16 +114,17 @@ def main():
     a = ap.parse_args()
     chosen = {}
     for fam in a.family or sorted(FAMILIES):
-        keys, modes = FAMILIES[fam]
+        keys, modes, reference, kps, kis = FAMILIES[fam]
         results = []
-        for kp in KP:
-            for ki in KI:
-                r = run_point(a.rover, a.spec, a.out, keys, modes, kp, ki)
+        for kp in kps:
+            for ki in kis:
+                r = run_point(a.rover, a.spec, a.out, keys, modes, reference, kp, ki)
                 results.append(r)
                 print(f"{fam} kp={kp} ki={ki}: median S {r['median_slip']:.4f} m, "
                       f"{r['finished']}/{r['runs']} finished, {r['slow']} slow", file=sys.stderr)
         print(f"\n{fam} gains ({', '.join(keys)}) for {', '.join(modes)}:\n")
-        print("| kp (N·m·s/rad) | ki (N·m/rad) | median S (m) | finished | mean speed (m/s) | feasible |")
+        kp_unit, ki_unit = UNITS[fam]
+        print(f"| kp ({kp_unit}) | ki ({ki_unit}) | median S (m) | finished | mean speed (m/s) | feasible |")
         print("|---:|---:|---:|---:|---:|:---:|")
         for r in results:
             print(f"| {r['kp']} | {r['ki']} | {r['median_slip']:.4f} | {r['finished']}/{r['runs']} "
