@@ -554,13 +554,10 @@ fn missed_deadlines_and_safe_state_entries_add_up_over_driver_incarnations() {
 #[test]
 fn a_recorder_stopped_for_a_while_holds_the_lockstep_clock_and_loses_nothing() {
     // Stopped for 0.7 s, the recorder falls behind by more than its buffers hold at lockstep
-    // speed: the simulator waits for it, and the trace is whole. Its hang timeout is long, so
-    // that a loaded machine's slow resumption of the niced recorder is not taken for a hang.
+    // speed: the simulator waits for it, and the trace is whole. With the default hang timeout:
+    // a recorder catching up on its backlog is busy, not hung, and is not replaced.
     let mut run = Run::new("rec_stop");
-    run.spawn(&[
-        "stack.distance_m=1.5",
-        "process.recorder.hang_timeout_ms=5000",
-    ]);
+    run.spawn(&["stack.distance_m=1.5"]);
     let start = Instant::now();
     let rec = pid_of(&run, "recorder", start);
     wait_for_tick(&run, 200, start);

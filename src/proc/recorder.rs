@@ -273,6 +273,9 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     let mut written = 0;
     let mut caught_up = true;
     while !terminating() {
+        // A pass is progress: a recorder catching up on a backlog (it does not wait then) is
+        // busy, not hung.
+        rover_runtime::heartbeat::beat();
         if caught_up {
             wake.wait(Duration::from_millis(10))?;
             let _ = wake.latest()?;
