@@ -635,7 +635,7 @@ impl Default for Controller {
             mode: ControllerMode::Torque,
             speed_mps: 0.1,
             kp: 3.0,
-            ki: 12.0,
+            ki: 6.0,
             kd: 0.0,
             wheel_kp: 0.05,
             wheel_ki: 0.5,

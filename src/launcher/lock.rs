@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug)]
 pub struct RunLock {
     /// The locked file: closing it (after [`Drop`] removed its path) releases the lock.
-    _locked: File,
+    locked: File,
     path: PathBuf,
 }
 
@@ -86,7 +86,7 @@ impl RunLock {
         let path = trace.with_file_name(format!(".{name}.lock"));
         match Self::try_acquire(path.clone())? {
             Some(lock) => {
-                let mut f = &lock._locked;
+                let mut f = &lock.locked;
                 f.set_len(0)
                     .and_then(|()| {
                         use std::io::Write;
@@ -134,7 +134,7 @@ impl RunLock {
             match std::fs::symlink_metadata(&path) {
                 Ok(now) if now.dev() == held.dev() && now.ino() == held.ino() => {
                     return Ok(Some(RunLock {
-                        _locked: file,
+                        locked: file,
                         path,
                     }));
                 }

@@ -116,7 +116,7 @@ impl Events {
         let text = match (was, c.status) {
             (_, CommandStatus::Degraded) => {
                 format!(
-                    "tick {tick}: degraded: the optimiser's torques are stale or unusable, distributing equally"
+                    "tick {tick}: degraded: the optimiser's torques are stale or unusable, holding its last ones"
                 )
             }
             (_, CommandStatus::Hold) => {
