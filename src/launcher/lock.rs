@@ -133,10 +133,7 @@ impl RunLock {
                 .with_context(|| format!("cannot inspect {}", path.display()))?;
             match std::fs::symlink_metadata(&path) {
                 Ok(now) if now.dev() == held.dev() && now.ino() == held.ino() => {
-                    return Ok(Some(RunLock {
-                        locked: file,
-                        path,
-                    }));
+                    return Ok(Some(RunLock { locked: file, path }));
                 }
                 Ok(_) => continue,
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
