@@ -130,6 +130,27 @@ impl Runtime {
         Ok((full, factory))
     }
 
+    /// The factory of `topic`'s service if it exists and opens (with the settings every
+    /// process uses); `None` otherwise.
+    fn open_existing<T: Payload>(
+        &self,
+        topic: &Topic,
+    ) -> Option<PubSubFactory<StackService, T, ()>> {
+        let full = shm_types::service_name(&self.prefix, topic);
+        let name = ServiceName::new(&full).ok()?;
+        self.node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_nodes(MAX_NODES)
+            .subscriber_max_buffer_size(MAX_BUFFER)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .open()
+            .ok()
+    }
+
     fn event(
         &self,
         full: &str,
@@ -275,11 +296,18 @@ impl Runtime {
     /// (publishers, subscribers) currently connected to a topic.
     pub fn counts(&self, topic: &Topic) -> Result<(usize, usize), RuntimeError> {
         use shm_types::*;
+        // Only opened, never created: a count must not make a service appear, and creating one
+        // this node already holds while another process removes or recreates it trips
+        // iceoryx2's registration of services per node. Not there yet: nobody is connected.
         macro_rules! c {
             ($t:ty) => {{
-                let (_, f) = self.pubsub::<$t>(topic)?;
-                let d = f.dynamic_config();
-                (d.number_of_publishers(), d.number_of_subscribers())
+                match self.open_existing::<$t>(topic) {
+                    Some(f) => {
+                        let d = f.dynamic_config();
+                        (d.number_of_publishers(), d.number_of_subscribers())
+                    }
+                    None => (0, 0),
+                }
             }};
         }
         Ok(match topic.name {
