@@ -113,15 +113,7 @@ impl Runtime {
             message: format!("{e:?}"),
         })?;
         let factory = self
-            .node
-            .service_builder(&name)
-            .publish_subscribe::<T>()
-            .max_publishers(MAX_PUBLISHERS)
-            .max_subscribers(MAX_SUBSCRIBERS)
-            .max_nodes(MAX_NODES)
-            .subscriber_max_buffer_size(MAX_BUFFER)
-            .history_size(0)
-            .enable_safe_overflow(true)
+            .pubsub_builder::<T>(&name)
             .open_or_create()
             .map_err(|e| RuntimeError::Service {
                 service: full.clone(),
@@ -138,8 +130,16 @@ impl Runtime {
     ) -> Option<PubSubFactory<StackService, T, ()>> {
         let full = shm_types::service_name(&self.prefix, topic);
         let name = ServiceName::new(&full).ok()?;
+        self.pubsub_builder::<T>(&name).open().ok()
+    }
+
+    /// The builder of a topic's service with the settings every process uses.
+    fn pubsub_builder<T: Payload>(
+        &self,
+        name: &ServiceName,
+    ) -> iceoryx2::service::builder::publish_subscribe::Builder<T, (), StackService> {
         self.node
-            .service_builder(&name)
+            .service_builder(name)
             .publish_subscribe::<T>()
             .max_publishers(MAX_PUBLISHERS)
             .max_subscribers(MAX_SUBSCRIBERS)
@@ -147,8 +147,6 @@ impl Runtime {
             .subscriber_max_buffer_size(MAX_BUFFER)
             .history_size(0)
             .enable_safe_overflow(true)
-            .open()
-            .ok()
     }
 
     fn event(
