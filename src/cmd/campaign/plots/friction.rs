@@ -38,22 +38,9 @@ pub(super) fn slip_vs_friction(
         })
         .collect();
     marks.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
-    let mut frictions: Vec<f64> = marks.iter().map(|m| m.1).collect();
-    frictions.sort_by(f64::total_cmp);
-    frictions.dedup();
-    let gap = frictions
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .fold(f64::INFINITY, f64::min);
-    let gap = if gap.is_finite() { gap } else { 0.2 };
-    let mut drawn_modes: Vec<usize> = marks.iter().map(|m| m.0).collect();
-    drawn_modes.dedup();
-    let spread = 0.25 * gap;
-    let offset = |m: usize| {
-        let k = drawn_modes.iter().position(|d| *d == m).unwrap_or(0);
-        (k as f64 + 0.5) / drawn_modes.len() as f64 * spread - spread / 2.0
-    };
-    let (x0, x1) = padded(frictions[0], frictions[frictions.len() - 1], 0.1, 0.5 * gap);
+    let axis = FrictionAxis::new(marks.iter().map(|m| (m.0, m.1)));
+    let (frictions, drawn_modes, (x0, x1)) = (&axis.frictions, &axis.modes, axis.range);
+    let offset = |m: usize| axis.offset(m);
     let (y0, y1) = log_range(marks.iter().flat_map(|m| [m.2.lo, m.2.median, m.2.hi]), 1.3);
     let floor = |v: f64| if v > y0 { v } else { y0 };
     let drawn = render(&path, |root| {
@@ -70,7 +57,7 @@ pub(super) fn slip_vs_friction(
             None,
         )?;
         let mut entries = Vec::new();
-        for &m in &drawn_modes {
+        for &m in drawn_modes {
             let mode = &modes[m];
             let of_m: Vec<(f64, Interval)> = marks
                 .iter()
@@ -121,22 +108,9 @@ pub(super) fn completion_vs_friction(
         tracing::warn!("{} is not drawn: no runs", path.display());
         return Ok(None);
     }
-    let mut frictions: Vec<f64> = counts.keys().map(|k| f64::from_bits(k.1)).collect();
-    frictions.sort_by(f64::total_cmp);
-    frictions.dedup();
-    let gap = frictions
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .fold(f64::INFINITY, f64::min);
-    let gap = if gap.is_finite() { gap } else { 0.2 };
-    let mut drawn_modes: Vec<usize> = counts.keys().map(|k| k.0).collect();
-    drawn_modes.dedup();
-    let spread = 0.25 * gap;
-    let offset = |m: usize| {
-        let k = drawn_modes.iter().position(|d| *d == m).unwrap_or(0);
-        (k as f64 + 0.5) / drawn_modes.len() as f64 * spread - spread / 2.0
-    };
-    let (x0, x1) = padded(frictions[0], frictions[frictions.len() - 1], 0.1, 0.5 * gap);
+    let axis = FrictionAxis::new(counts.keys().map(|k| (k.0, f64::from_bits(k.1))));
+    let (frictions, drawn_modes, (x0, x1)) = (&axis.frictions, &axis.modes, axis.range);
+    let offset = |m: usize| axis.offset(m);
     let drawn = render(&path, |root| {
         let (plot, legend) = layout(root, "Runs finished against friction, per mode")?;
         let x_axis = Ticked::linear(x0..x1, frictions.clone());
@@ -149,7 +123,7 @@ pub(super) fn completion_vs_friction(
             None,
         )?;
         let mut entries = Vec::new();
-        for &m in &drawn_modes {
+        for &m in drawn_modes {
             let mode = &modes[m];
             let points: Vec<(f64, f64)> = counts
                 .iter()
@@ -170,4 +144,43 @@ pub(super) fn completion_vs_friction(
         side_legend(&legend, "mode", &entries)
     })?;
     Ok(Some(drawn))
+}
+
+/// The friction axis of a plot with one mark per mode and friction: the frictions there are,
+/// the modes drawn (in order), the x range, and each mode's offset so that the modes stand apart
+/// around each friction.
+struct FrictionAxis {
+    frictions: Vec<f64>,
+    modes: Vec<usize>,
+    range: (f64, f64),
+    spread: f64,
+}
+
+impl FrictionAxis {
+    /// From the (mode index, friction) of every mark, ordered by mode.
+    fn new(marks: impl Iterator<Item = (usize, f64)> + Clone) -> Self {
+        let mut frictions: Vec<f64> = marks.clone().map(|m| m.1).collect();
+        frictions.sort_by(f64::total_cmp);
+        frictions.dedup();
+        let gap = frictions
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min);
+        let gap = if gap.is_finite() { gap } else { 0.2 };
+        let mut modes: Vec<usize> = marks.map(|m| m.0).collect();
+        modes.dedup();
+        let range = padded(frictions[0], frictions[frictions.len() - 1], 0.1, 0.5 * gap);
+        Self {
+            frictions,
+            modes,
+            range,
+            spread: 0.25 * gap,
+        }
+    }
+
+    /// Where mode `m`'s marks stand from their friction.
+    fn offset(&self, m: usize) -> f64 {
+        let k = self.modes.iter().position(|d| *d == m).unwrap_or(0);
+        (k as f64 + 0.5) / self.modes.len() as f64 * self.spread - self.spread / 2.0
+    }
 }
