@@ -340,6 +340,10 @@ impl Rover {
     pub fn wheel_radius(&self) -> f64 {
         0.5 * self.wheel_diameter_m
     }
+    /// A wheel's moment of inertia about its axle (kg·m²): a uniform disc of `wheel_mass_kg`.
+    pub fn wheel_inertia(&self) -> f64 {
+        0.5 * self.wheel_mass_kg * self.wheel_radius().powi(2)
+    }
     /// Torsional stiffness of the fork spring about its pivot (N·m/rad).
     pub fn fork_torsional_stiffness(&self) -> f64 {
         self.fork_spring_n_per_m * self.fork_spring_lever_m * self.fork_spring_lever_m

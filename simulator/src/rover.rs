@@ -102,7 +102,7 @@ impl Geometry {
             link_origin: [DVec3::ZERO, v(r.fork_pivot_m), pl, pr],
             axle_dir,
             steer,
-            wheel_inertia: 0.5 * r.wheel_mass_kg * radius * radius,
+            wheel_inertia: r.wheel_inertia(),
         }
     }
 }

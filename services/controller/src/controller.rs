@@ -3,7 +3,7 @@
 
 use crate::distribute::{distribute, normals_usable};
 use crate::joint_rates::JointRates;
-use crate::pid::VelocityPid;
+use crate::pid::{VelocityPid, free_wheel_kp};
 use crate::sync::{SyncParams, VelocitySync};
 use crate::traction::{RollingMap, Traction, TractionInput, TractionParams, world_yaw_rate};
 use optimiser::{RoverModel, RoverState};
@@ -83,6 +83,8 @@ pub struct Controller {
     rate_weight: f64,
     /// µ̂ of `speed-kinematic-limited`.
     limit_mu: f64,
+    /// The kinematic modes' wheel-rate gain for a wheel in the air ([`free_wheel_kp`]).
+    free_kp: f64,
     /// The traction mode's parts.
     traction: Traction,
     /// The last accelerometer reading: (tick, specific force along body x in m/s²).
@@ -138,6 +140,7 @@ impl Controller {
             joints: JointRates::new(finite_or(c.kinematic_rate_filter_s, 0.0), nominal_dt),
             rate_weight: finite_or(c.kinematic_rate_weight_m, 0.005).max(1e-3),
             limit_mu: finite_or(c.limit_mu, 0.7).max(0.0),
+            free_kp: free_wheel_kp(cfg.rover.wheel_inertia(), nominal_dt),
             traction: Traction::new(TractionParams::from_config(cfg), c.kp, c.ki, c.kd),
             accel_x: None,
             attitude: (0.0, 0.0),
@@ -526,6 +529,8 @@ impl Controller {
         out.speed_estimate_mps = mean;
         let mut setpoint = [vd / self.radius; WHEELS];
         let mut limit = [self.torque_max; WHEELS];
+        // The kinematic modes know which wheels are in the air: those run on the free wheel's gain.
+        let airborne = state.filter(|_| kinematic).map_or(0, airborne_wheels);
         match (self.mode, state) {
             (ControllerMode::SpeedSync, _) => {
                 let speeds = rates.rate.map(|r| r.map(|w| w * self.radius));
@@ -570,7 +575,11 @@ impl Controller {
             let i = w.index();
             let sp = setpoint[i];
             out.wheel_setpoint_rad_s[i] = sp;
-            let t = self.wheels[i].update(sp, rates.rate[i], dt, -limit[i], limit[i]);
+            let t = if airborne & (1 << i) != 0 {
+                self.wheels[i].update_unloaded(sp, rates.rate[i], self.free_kp, -limit[i], limit[i])
+            } else {
+                self.wheels[i].update(sp, rates.rate[i], dt, -limit[i], limit[i])
+            };
             out.correction_nm[i] = t;
             target[i] = t;
         }
@@ -1273,6 +1282,50 @@ mod tests {
         let out = drive_kinematic(&mut Controller::new(&c), &init, 0.1 / r, 5);
         assert_eq!(out.status, CommandStatus::Hold);
         assert_eq!(out.torque_nm, [0.0; WHEELS]);
+    }
+
+    /// A kinematic mode's wheel in the air, the bare wheel (its inertia only) in closed loop:
+    /// the largest error from its set-point over the last half of `ticks`.
+    fn free_wheel_error(airborne: bool, ticks: u64) -> f64 {
+        let mut c = cfg(ControllerMode::SpeedKinematic);
+        c.controller.accel_mps2 = 0.0;
+        let r = c.rover.wheel_radius();
+        let inertia = c.rover.wheel_inertia();
+        let lf = Wheel::LeftFront.index();
+        let mut st = state(0, 0.1);
+        if airborne {
+            st.contact_source[lf] = ContactSource::Held;
+        }
+        let mut ctl = Controller::new(&c);
+        let mut rates = [0.1 / r; WHEELS];
+        rates[lf] = 0.0;
+        let mut out = WheelCmd::default();
+        let mut worst: f64 = 0.0;
+        for k in 0..ticks {
+            let s = State {
+                header: Header {
+                    tick: k,
+                    ..Header::default()
+                },
+                ..st
+            };
+            ctl.set_wheel_rates(k, 0, &rates, sensor_valid::ALL);
+            let t = torques(k, [0.0; WHEELS], [10.0; WHEELS]);
+            ctl.update(&s, Some(&t), k, 0.01, &mut out);
+            rates[lf] += 0.01 * out.torque_nm[lf] / inertia;
+            if k >= ticks / 2 {
+                worst = worst.max((rates[lf] - out.wheel_setpoint_rad_s[lf]).abs());
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn a_wheel_in_the_air_settles_on_its_rolling_rate() {
+        // The tuned gains act on a loaded wheel; on the bare wheel they are unstable (kp·dt/J
+        // above 2 here) and the loop cycles between the torque limits.
+        assert!(free_wheel_error(false, 400) > 0.3);
+        assert!(free_wheel_error(true, 400) < 1e-3);
     }
 
     #[test]

@@ -54,5 +54,5 @@ pub mod traction;
 pub use controller::{Controller, airborne_wheels};
 pub use distribute::{distribute, normals_usable};
 pub use joint_rates::JointRates;
-pub use pid::{PidTerms, VelocityPid};
+pub use pid::{PidTerms, VelocityPid, free_wheel_kp};
 pub use sync::{SyncOutput, SyncParams, VelocitySync};

@@ -143,6 +143,49 @@ impl VelocityPid {
         };
         output
     }
+
+    /// One step on a wheel in the air: proportional only, with the gain capped at `kp_max`, and
+    /// the integral cleared. The tuned gains act on a wheel carrying its share of the rover; a
+    /// free wheel has only its own inertia, against which they are unstable, and needs no
+    /// steady torque (the integral builds again on the ground).
+    pub fn update_unloaded(
+        &mut self,
+        setpoint: f64,
+        measurement: Option<f64>,
+        kp_max: f64,
+        lo: f64,
+        hi: f64,
+    ) -> f64 {
+        let (lo, hi) = limits(lo, hi);
+        self.integral = 0.0;
+        self.prev_measurement = None;
+        let kp = self.kp.min(gain(kp_max).max(0.0));
+        let p = match measurement.filter(|m| m.is_finite()) {
+            Some(m) if setpoint.is_finite() => kp * (setpoint - m),
+            _ => 0.0,
+        };
+        let output = if p.is_finite() { p.clamp(lo, hi) } else { 0.0 };
+        self.last = PidTerms {
+            p,
+            i: 0.0,
+            d: 0.0,
+            output,
+            saturated: !(lo..=hi).contains(&p),
+        };
+        output
+    }
+}
+
+/// The largest proportional gain (N·m per rad/s) of a speed loop on a free wheel of inertia
+/// `inertia` (kg·m²) run every `dt` (s): a quarter of `inertia/dt`, where the discrete loop with
+/// a tick of delay is critically damped (with that delay it oscillates undamped at `inertia/dt`;
+/// without any, it diverges at twice that).
+pub fn free_wheel_kp(inertia: f64, dt: f64) -> f64 {
+    if inertia.is_finite() && dt.is_finite() && inertia > 0.0 && dt > 0.0 {
+        0.25 * inertia / dt
+    } else {
+        0.0
+    }
 }
 
 /// Sorted limits that include 0, non-finite ones replaced by ±∞ → a wide finite bound.
@@ -246,5 +289,20 @@ mod tests {
         assert!(u.is_finite());
         let mut nan_gains = VelocityPid::new(f64::NAN, f64::INFINITY, f64::NAN);
         assert_eq!(nan_gains.update(1.0, Some(0.0), 0.01, -1.0, 1.0), 0.0);
+    }
+
+    #[test]
+    fn a_free_wheel_loop_clears_its_integral_and_caps_its_gain() {
+        let mut pid = VelocityPid::new(0.4, 13.5, 0.0);
+        pid.update(1.0, Some(0.0), 0.01, -2.5, 2.5);
+        assert!(pid.integral() > 0.0);
+        let kp_max = free_wheel_kp(0.002, 0.01);
+        assert!((kp_max - 0.05).abs() < 1e-12);
+        let u = pid.update_unloaded(1.0, Some(0.5), kp_max, -2.5, 2.5);
+        assert!((u - 0.5 * kp_max).abs() < 1e-12, "{u}");
+        assert_eq!(pid.integral(), 0.0);
+        assert_eq!(pid.update_unloaded(1.0, None, kp_max, -2.5, 2.5), 0.0);
+        assert_eq!(free_wheel_kp(f64::NAN, 0.01), 0.0);
+        assert_eq!(free_wheel_kp(0.002, 0.0), 0.0);
     }
 }

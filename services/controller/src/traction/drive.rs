@@ -28,11 +28,6 @@ pub const SPEED_TAU_S: f64 = 0.1;
 /// spin; a wheel spinning at a stall turns at its speed set-point or faster.
 pub const SLIP_FLOOR_MPS: f64 = 0.05;
 
-/// Gain that brakes a wheel in the air to its rolling rate (N·m per rad/s): with no torque
-/// (torque mode's rule) it keeps the spin it left the ground with, all of it slip, and lands
-/// spinning.
-pub const AIR_DAMPING_NM_PER_RAD_S: f64 = 0.05;
-
 /// Recovery attempts at one stuck point under the configured spin limit; each further one
 /// relaxes it by one more time its threshold and floor ([`SpinLimiter::set_relax`]), so that a
 /// rover the limit keeps from climbing is in the end let to push as torque mode does.
@@ -70,6 +65,8 @@ pub struct TractionParams {
     pub rate_retry: bool,
     /// The wheel-rate loops' gains (`controller.kinematic_kp`, `kinematic_ki`).
     pub rate_gains: (f64, f64),
+    /// The wheel-rate loops' gain for a wheel in the air ([`crate::free_wheel_kp`]).
+    pub free_kp: f64,
     /// `controller.traction_spin_slip`.
     pub spin_slip: f64,
     /// `controller.traction_cap_recover_nm_per_s`.
@@ -103,6 +100,7 @@ impl TractionParams {
             recovery: c.traction_recovery,
             rate_retry: c.traction_rate_retry,
             rate_gains: (c.kinematic_kp, c.kinematic_ki),
+            free_kp: crate::free_wheel_kp(cfg.rover.wheel_inertia(), cfg.stack.control_dt()),
             spin_slip: c.traction_spin_slip,
             cap_recover_nm_per_s: c.traction_cap_recover_nm_per_s,
             mu_init: c.traction_mu_init,
@@ -349,7 +347,9 @@ impl Traction {
             let most = CAP_FLOOR * self.p.torque_max;
             for w in (0..WHEELS).filter(|w| i.touching & (1 << w) == 0) {
                 if let Some(omega) = i.rates[w] {
-                    let brake = -AIR_DAMPING_NM_PER_RAD_S * (omega - i.map.rate(w, v));
+                    // With no torque (torque mode's rule) a wheel in the air keeps the spin it
+                    // left the ground with, all of it slip, and lands spinning.
+                    let brake = -self.p.free_kp * (omega - i.map.rate(w, v));
                     target[w] = brake.clamp(-most, most);
                     correction[w] = target[w];
                 }
@@ -395,7 +395,12 @@ impl Traction {
         }
         let limit = self.p.torque_max;
         let target: [f64; WHEELS] = std::array::from_fn(|w| {
-            self.wheels[w].update(setpoint[w], i.rates[w], i.dt, -limit, limit)
+            let pid = &mut self.wheels[w];
+            if i.touching & (1 << w) == 0 {
+                pid.update_unloaded(setpoint[w], i.rates[w], self.p.free_kp, -limit, limit)
+            } else {
+                pid.update(setpoint[w], i.rates[w], i.dt, -limit, limit)
+            }
         });
         out.mc_nm = 0.0;
         out.correction_nm = target;
