@@ -28,7 +28,9 @@
 //! `w·q̇_j = w·q̇_j^measured` (weight w in metres, `controller.kinematic_rate_weight_m`), and
 //! a wheel that touches nothing drops its row. The weighted least-squares solution gives the
 //! body motion and joint rates that keep every contact rolling and stay closest to what the
-//! joint sensors see. The encoder measures the wheel's rotation relative to its carrier (the
+//! joint sensors see. A joint on its stop whose solved rate points into the stop is held (its
+//! rate 0) and the rest solved again: the fork hanging on its lower stop cannot drop its wheel
+//! further, so the body must pitch instead. The encoder measures the wheel's rotation relative to its carrier (the
 //! body for the rear wheel, the fork for the front wheel, a bogie for the others), whose own
 //! rate about +y is `ω_y − q̇_carrier`, so each wheel's set-point is
 //!
@@ -39,12 +41,19 @@
 //! `Vd tan γ` along its z.
 
 use crate::geometry::{V3, add, sub};
-use crate::model::{RoverModel, RoverState};
+use crate::model::{RoverModel, RoverState, StateField};
 use nalgebra::{SMatrix, SVector};
 use shm_types::WHEELS;
 
 /// Unknowns of the least squares: `v_z`, `ω_x`, `ω_y`, `β̇_L`, `β̇_R`, `φ̇`.
 const UNKNOWNS: usize = 6;
+
+/// A joint within this of its stop is on it (rad, 1°): the physics' stop gives by 0.2° under
+/// the rover's weight, a real stop by its rubber and the sensor's calibration.
+const STOP_TOLERANCE_RAD: f64 = std::f64::consts::PI / 180.0;
+
+/// Weight of a held joint's zero rate (m): far above the contacts' rows, so it holds.
+const LOCK_WEIGHT_M: f64 = 100.0;
 
 /// The carrier of each wheel, in wheel order: the joint whose rate turns it (index into
 /// `(β̇_L, β̇_R, φ̇)`), `None` for the rear wheel on the body.
@@ -135,22 +144,45 @@ impl RoverModel {
             (a, sg * vd)
         };
         let w = weight_m.max(0.0);
-        let mut ata = SMatrix::<f64, UNKNOWNS, UNKNOWNS>::zeros();
-        let mut atb = SVector::<f64, UNKNOWNS>::zeros();
+        let mut rows_ata = SMatrix::<f64, UNKNOWNS, UNKNOWNS>::zeros();
+        let mut rows_atb = SVector::<f64, UNKNOWNS>::zeros();
         for i in (0..WHEELS).filter(|i| touching & (1 << i) != 0) {
             let (a, b) = row(i);
             let a = SVector::<f64, UNKNOWNS>::from(a);
-            ata += a * a.transpose();
-            atb += a * b;
+            rows_ata += a * a.transpose();
+            rows_atb += a * b;
         }
-        for (j, q) in measured.iter().enumerate() {
-            ata[(3 + j, 3 + j)] += w * w;
-            atb[3 + j] += w * w * q;
-        }
-        let x = ata.cholesky().ok_or(KinematicsError::Singular)?.solve(&atb);
-        if x.iter().any(|v| !v.is_finite()) {
-            return Err(KinematicsError::Singular);
-        }
+        let angles = [s.bogie[0], s.bogie[1], s.fork];
+        let fields = [StateField::Bogie(0), StateField::Bogie(1), StateField::Fork];
+        // A joint on its stop cannot turn further into it: when the solution asks that, the
+        // joint is held (its rate 0) and the rest solved again.
+        let mut locked = [false; 3];
+        let x = loop {
+            let mut ata = rows_ata;
+            let mut atb = rows_atb;
+            for (j, q) in measured.iter().enumerate() {
+                let (wj, qj) = if locked[j] { (LOCK_WEIGHT_M, 0.0) } else { (w, *q) };
+                ata[(3 + j, 3 + j)] += wj * wj;
+                atb[3 + j] += wj * wj * qj;
+            }
+            let x = ata.cholesky().ok_or(KinematicsError::Singular)?.solve(&atb);
+            if x.iter().any(|v| !v.is_finite()) {
+                return Err(KinematicsError::Singular);
+            }
+            let into_stop = |j: usize| {
+                let (lo, hi) = self.limits(fields[j]);
+                let rate = x[3 + j];
+                (angles[j] <= lo + STOP_TOLERANCE_RAD && rate < 0.0)
+                    || (angles[j] >= hi - STOP_TOLERANCE_RAD && rate > 0.0)
+            };
+            let newly: Vec<usize> = (0..3).filter(|&j| !locked[j] && into_stop(j)).collect();
+            if newly.is_empty() {
+                break x;
+            }
+            for j in newly {
+                locked[j] = true;
+            }
+        };
         let (vz, wx, wy) = (x[0], x[1], x[2]);
         let q = [x[3], x[4], x[5]];
         let radius = self.radius();
@@ -287,6 +319,25 @@ mod tests {
         }
         // The climbing wheels' axles rise along the edge: their ground speed is the largest.
         assert!(k.rim_speeds[1] > k.rim_speeds[2] && k.rim_speeds[1] > k.rim_speeds[5]);
+    }
+
+    #[test]
+    fn a_joint_on_its_stop_does_not_turn_into_it() {
+        let m = model();
+        // The ground falls away under the front wheel: the fork drops it.
+        let mut s = RoverState::default();
+        s.contact_angle[0] = -0.3;
+        let free = m.rolling(&s, 0.1, ALL, [0.0; 3], 0.005).unwrap();
+        assert!(free.joint_rates[2] < -0.05, "{:?}", free.joint_rates);
+        // On the lower stop it cannot: the fork holds and the body pitches.
+        s.fork = m.rover().fork_limits_deg[0].to_radians();
+        let held = m.rolling(&s, 0.1, ALL, [0.0; 3], 0.005).unwrap();
+        assert!(held.joint_rates[2].abs() < 1e-6, "{:?}", held.joint_rates);
+        assert!(held.pitch_rate < free.pitch_rate - 0.01);
+        // Moving off the stop is free.
+        s.contact_angle[0] = 0.3;
+        let off = m.rolling(&s, 0.1, ALL, [0.0; 3], 0.005).unwrap();
+        assert!(off.joint_rates[2] > 0.05, "{:?}", off.joint_rates);
     }
 
     #[test]
