@@ -6,7 +6,8 @@
 //! `controller.traction_spin_slip` (and stalls below its negative). Its cap then drops to what
 //! it was transmitting less [`ONSET_CUT`], and decays with [`CAP_DECAY_S`] while it still
 //! spins: the torque it cannot put on the ground only digs it in. Once it grips again (slip below
-//! half the threshold) the cap rises at `controller.traction_cap_recover_nm_per_s`. A cap never
+//! half the threshold) or stalls (the ground holds it back) the cap rises at
+//! `controller.traction_cap_recover_nm_per_s`. A cap never
 //! falls below its floor, [`CAP_FLOOR`] of the motor's limit or what [`FLOOR_MU`] transmits on
 //! the wheel's predicted load if that is less, so that no loaded wheel is switched off for good
 //! and an unloaded one cannot spin at the floor; a wheel given less than [`MIN_DRIVE`] of the
@@ -150,7 +151,9 @@ impl SpinLimiter {
                 *cap = cap.min(applied[i].abs() * (1.0 - ONSET_CUT));
             } else if s.spinning & bit != 0 {
                 *cap *= (-dt / CAP_DECAY_S).exp();
-            } else if s.gripping & bit != 0 {
+            } else if (s.gripping | s.stalled) & bit != 0 {
+                // A stalled wheel turns slower than it rolls: the ground holds it back, and a
+                // wheel against an obstacle is the one that needs its torque back.
                 *cap = (*cap + self.recover_nm_per_s * dt).min(self.torque_max);
             }
             *cap = cap.max(floor);
@@ -246,6 +249,24 @@ mod tests {
         l.update(&ratio, &out, 0.5);
         assert_eq!(l.state().spinning, 0);
         assert!((l.caps()[2] - (cap + 0.5)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_capped_wheel_that_stalls_gets_its_torque_back() {
+        let mut l = SpinLimiter::new(0.3, 1.0, 3.0);
+        let mut ratio = [Some(0.0); WHEELS];
+        ratio[0] = Some(2.0);
+        l.update(&ratio, &[2.0; WHEELS], 0.01);
+        let cap = l.caps()[0];
+        assert!((cap - 2.0 * (1.0 - ONSET_CUT)).abs() < 1e-12);
+        // Against an obstacle: turning at a tenth of its rolling rate, it rises as a gripping
+        // wheel's does.
+        ratio[0] = Some(slip_ratio(0.1, 1.0, 1.0, 0.5));
+        for _ in 0..50 {
+            l.update(&ratio, &[cap; WHEELS], 0.01);
+        }
+        assert_eq!(l.state().stalled, 1);
+        assert!((l.caps()[0] - (cap + 0.5)).abs() < 1e-12, "{:?}", l.caps());
     }
 
     #[test]
