@@ -365,7 +365,7 @@ fn assert_incomplete(code: Option<i32>, err: &str, s: &serde_json::Value) {
 }
 
 #[test]
-fn a_restarted_recorder_keeps_everything_an_earlier_one_wrote() {
+fn a_recorder_killed_in_lockstep_loses_nothing() {
     let mut run = Run::new("rec_restart");
     run.spawn(&["stack.distance_m=1.5"]);
     let start = Instant::now();
@@ -374,24 +374,18 @@ fn a_restarted_recorder_keeps_everything_an_earlier_one_wrote() {
     let s = run.summary();
     assert_eq!(s["outcome"], "finished", "{out}\n{err}");
     assert_eq!(s["restarts_by_process"]["recorder"], 1);
-    // What the killed recorder had not yet written is lost, and the exit status says so.
-    assert_incomplete(code, &err, &s);
+    // The successor takes from the publishers' history what the killed one had not flushed,
+    // and the joined trace holds every tick of every topic once.
+    assert_eq!(code, Some(0), "{err}");
+    assert!(s["trace_incomplete"].is_null(), "{s}");
     let t = trace(&run);
-    let ticks = t.ticks("sim/truth");
-    assert_eq!(ticks.first(), Some(&0), "the start of the run is gone");
-    assert!(
-        ticks.len() as f64 > 0.5 * s["ticks"].as_f64().unwrap(),
-        "{} of {} ticks kept",
-        ticks.len(),
-        s["ticks"]
-    );
-    // What is missing is the outage, and the summary lists it.
-    let missing = t.check_ticks("sim/truth").missing;
-    assert_eq!(
-        s["trace_gaps"]["sim/truth"].as_u64().unwrap_or(0),
-        missing,
-        "{s}"
-    );
+    assert_whole(&t, s["ticks"].as_u64().unwrap());
+    let meta = t
+        .metadata
+        .iter()
+        .find(|m| m.name == recorder::RECORDING_METADATA)
+        .expect("the joined trace names its segments");
+    assert_eq!(meta.entries.get("segments").map(String::as_str), Some("2"));
     assert!(
         !run.mcap().with_extension("mcap.part1").exists(),
         "segments left beside the trace"

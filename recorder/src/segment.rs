@@ -37,7 +37,8 @@ use crate::writer::{create_new, write_options};
 
 /// Name of the metadata record [`finalize`] adds when it rewrites a recording: per segment `i`
 /// (from 0), `segment.<i>.file` (its file name), `segment.<i>.messages` (messages kept) and,
-/// if it was damaged or skipped, `segment.<i>.damage`; `segments` is their number.
+/// if it was damaged or skipped, `segment.<i>.damage`, and if it repeated messages of an earlier
+/// segment, `segment.<i>.duplicates` (dropped); `segments` is their number.
 pub const RECORDING_METADATA: &str = "rover.recording";
 
 /// Segment `k` of the recording at `path`: `path` itself for `k` = 0, else `<path>.part<k>`.
@@ -102,6 +103,9 @@ pub struct SegmentReport {
     pub path: PathBuf,
     /// Messages kept.
     pub messages: u64,
+    /// Messages dropped because an earlier segment holds them: a restarted recorder receives
+    /// the publishers' last samples, some of which its predecessor had written.
+    pub duplicates: u64,
     /// Complete, damaged or skipped.
     pub state: SegmentState,
 }
@@ -148,6 +152,14 @@ impl fmt::Display for Finalized {
             self.bytes
         )?;
         for s in &self.segments {
+            if s.duplicates > 0 {
+                write!(
+                    f,
+                    "; {}: {} repeated messages dropped",
+                    s.path.display(),
+                    s.duplicates
+                )?;
+            }
             match &s.state {
                 SegmentState::Complete => {}
                 SegmentState::Damaged(d) => write!(f, "; {}: {d}", s.path.display())?,
@@ -166,7 +178,9 @@ impl fmt::Display for Finalized {
 /// and one complete file with chunks of `chunk_kib` KiB compressed by `compression` is written
 /// beside `path`, synced, renamed over `path`, and the parts are removed. Channels are unified
 /// by topic (schema and encoding must match: [`RecorderError::TopicMismatch`]); messages keep
-/// their bytes and times, in segment order, with sequence numbers continued across segments;
+/// their bytes and times, in segment order, with sequence numbers continued across segments; a
+/// message whose publish time is no later than its channel's newest in an earlier segment is a
+/// repeat and is dropped;
 /// every metadata record is kept, and a [`RECORDING_METADATA`] record is added. A segment that is
 /// empty or not MCAP is skipped and reported. On error, the segments are left as they are.
 pub fn finalize(
@@ -337,6 +351,7 @@ fn complete(path: &Path) -> Result<Option<Finalized>, RecorderError> {
         segments: vec![SegmentReport {
             path: path.into(),
             messages: stats.message_count,
+            duplicates: 0,
             state: SegmentState::Complete,
         }],
         messages,
@@ -368,6 +383,10 @@ struct OutChannel {
     /// Sequence number of its next message (none before its first).
     next_sequence: Option<u32>,
     messages: u64,
+    /// The newest publish time copied from the segments before the current one, and from all
+    /// so far (ns, 0: none).
+    before: u64,
+    newest: u64,
 }
 
 /// The merged file being written.
@@ -429,6 +448,8 @@ impl Output {
             info: info.clone(),
             next_sequence: None,
             messages: 0,
+            before: 0,
+            newest: 0,
         });
         Ok(self.channels.len() - 1)
     }
@@ -576,6 +597,9 @@ fn recording_record(
             name.to_string_lossy().into_owned(),
         );
         record.insert(format!("segment.{i}.messages"), r.messages.to_string());
+        if r.duplicates > 0 {
+            record.insert(format!("segment.{i}.duplicates"), r.duplicates.to_string());
+        }
         let damage = match &r.state {
             SegmentState::Complete => continue,
             SegmentState::Damaged(d) => d.clone(),
@@ -597,6 +621,7 @@ fn copy_segment(out: &mut Output, segment: &Path) -> Result<SegmentReport, Recor
     let skipped = |why: &str| SegmentReport {
         path: segment.into(),
         messages: 0,
+        duplicates: 0,
         state: SegmentState::Skipped(why.to_owned()),
     };
     let len = std::fs::metadata(segment)
@@ -611,6 +636,7 @@ fn copy_segment(out: &mut Output, segment: &Path) -> Result<SegmentReport, Recor
     // This segment's channel ids: (merged channel, sequence offset).
     let mut local: BTreeMap<u16, (usize, u32)> = BTreeMap::new();
     let mut messages = 0u64;
+    let mut duplicates = 0u64;
     let scanned = scan_trace(segment, |m: RawMessage<'_>| {
         let (i, offset) = match local.get(&m.channel.id) {
             Some(&known) => known,
@@ -624,6 +650,13 @@ fn copy_segment(out: &mut Output, segment: &Path) -> Result<SegmentReport, Recor
             }
         };
         let channel = &mut out.channels[i];
+        // Each producer stamps its samples in order: one stamped no later than what an earlier
+        // segment holds of this channel is already there (stamp 0 says nothing: kept).
+        if m.publish_time_ns != 0 && m.publish_time_ns <= channel.before {
+            duplicates += 1;
+            return Ok(());
+        }
+        channel.newest = channel.newest.max(m.publish_time_ns);
         let header = MessageHeader {
             channel_id: channel.id,
             sequence: m.sequence.wrapping_add(offset),
@@ -666,9 +699,13 @@ fn copy_segment(out: &mut Output, segment: &Path) -> Result<SegmentReport, Recor
         None if outcome.complete => SegmentState::Complete,
         None => SegmentState::Damaged("it ends before the footer".into()),
     };
+    for c in &mut out.channels {
+        c.before = c.before.max(c.newest);
+    }
     Ok(SegmentReport {
         path: segment.into(),
         messages,
+        duplicates,
         state,
     })
 }

@@ -16,9 +16,11 @@
 //! # Crash safety
 //! Messages go into a chunk that is closed when it holds `chunk_kib` KiB of uncompressed
 //! records, when [`McapRecorder::flush`] is called, or when the log time has advanced by the
-//! flush interval (1 s by default) since the last close. A closed chunk is in the operating
-//! system's hands (written, not fsynced): a killed recorder loses only its open chunk, and
-//! [`crate::read_trace`] returns every closed one. [`McapRecorder::finish`] writes the summary
+//! flush interval (1 s by default) since the last close (a recorder of
+//! [`McapRecorder::create_segment_manual`]: only by `flush`). After a flush everything written
+//! is in the operating system's hands (written, not fsynced); a chunk closed by size may still
+//! be partly in the file's buffer. A killed recorder loses what it wrote since its last flush,
+//! and [`crate::read_trace`] returns every complete chunk. [`McapRecorder::finish`] writes the summary
 //! (indexes, statistics) and fsyncs. Dropping a recorder without `finish` also writes the summary,
 //! ignoring errors.
 //!
@@ -119,6 +121,10 @@ pub struct McapRecorder {
     flush_interval_ns: Option<u64>,
     /// Log time of the last flush, or of the first message after it.
     last_flush_ns: Option<u64>,
+    /// Target uncompressed size of a chunk (bytes).
+    chunk_bytes: u64,
+    /// JSON bytes written since the last flush.
+    open_bytes: u64,
 }
 
 /// What the recorder keeps per channel.
@@ -150,17 +156,31 @@ impl McapRecorder {
         compression: rover_config::Compression,
         chunk_kib: u64,
     ) -> Result<Self, RecorderError> {
+        Self::create_with(path, compression, chunk_kib, true)
+    }
+
+    fn create_with(
+        path: &Path,
+        compression: rover_config::Compression,
+        chunk_kib: u64,
+        auto_close: bool,
+    ) -> Result<Self, RecorderError> {
         if chunk_kib == 0 {
             return Err(RecorderError::ChunkSize { path: path.into() });
         }
         let file = create_new(path)?;
-        let writer = write_options(compression, chunk_kib)
-            .create(BufWriter::new(file))
-            .map_err(|source| RecorderError::Mcap {
-                path: path.into(),
-                operation: "header".into(),
-                source,
-            })?;
+        let mut options = write_options(compression, chunk_kib);
+        if !auto_close {
+            options = options.chunk_size(None);
+        }
+        let writer =
+            options
+                .create(BufWriter::new(file))
+                .map_err(|source| RecorderError::Mcap {
+                    path: path.into(),
+                    operation: "header".into(),
+                    source,
+                })?;
         Ok(Self {
             path: path.into(),
             writer,
@@ -168,8 +188,10 @@ impl McapRecorder {
             json: Vec::with_capacity(8192),
             scratch: Vec::with_capacity(8192),
             payload_bytes: 0,
-            flush_interval_ns: Some(DEFAULT_FLUSH_INTERVAL.as_nanos() as u64),
+            flush_interval_ns: auto_close.then_some(DEFAULT_FLUSH_INTERVAL.as_nanos() as u64),
             last_flush_ns: None,
+            chunk_bytes: chunk_kib.saturating_mul(1024),
+            open_bytes: 0,
         })
     }
 
@@ -182,9 +204,31 @@ impl McapRecorder {
         compression: rover_config::Compression,
         chunk_kib: u64,
     ) -> Result<Self, RecorderError> {
+        Self::segment_with(path, compression, chunk_kib, true)
+    }
+
+    /// [`create_segment`](Self::create_segment) whose chunks are closed only by
+    /// [`flush`](Self::flush): the caller knows, after each flush, that everything written
+    /// before it is in the file, and [`chunk_full`](Self::chunk_full) tells it when a chunk
+    /// has reached its size.
+    pub fn create_segment_manual(
+        path: &Path,
+        compression: rover_config::Compression,
+        chunk_kib: u64,
+    ) -> Result<Self, RecorderError> {
+        Self::segment_with(path, compression, chunk_kib, false)
+    }
+
+    fn segment_with(
+        path: &Path,
+        compression: rover_config::Compression,
+        chunk_kib: u64,
+        auto_close: bool,
+    ) -> Result<Self, RecorderError> {
         let mut k = 0;
         loop {
-            match Self::create(&crate::segment_path(path, k), compression, chunk_kib) {
+            let at = crate::segment_path(path, k);
+            match Self::create_with(&at, compression, chunk_kib, auto_close) {
                 Err(RecorderError::Exists { .. }) if k < MAX_SEGMENTS => k += 1,
                 other => return other,
             }
@@ -302,6 +346,7 @@ impl McapRecorder {
             c.non_finite += u64::from(has_null(json));
         }
         self.payload_bytes += json.len() as u64;
+        self.open_bytes += json.len() as u64;
         match (self.flush_interval_ns, self.last_flush_ns) {
             (_, None) => self.last_flush_ns = Some(log_time_ns),
             (Some(interval), Some(last)) if log_time_ns.saturating_sub(last) >= interval => {
@@ -368,7 +413,19 @@ impl McapRecorder {
             .flush()
             .map_err(|source| self.mcap_error("flush".into(), source))?;
         self.last_flush_ns = None;
+        self.open_bytes = 0;
         Ok(())
+    }
+
+    /// Whether the JSON written since the last [`flush`](Self::flush) has reached the chunk
+    /// size.
+    pub fn chunk_full(&self) -> bool {
+        self.open_bytes >= self.chunk_bytes
+    }
+
+    /// Whether anything was written since the last [`flush`](Self::flush).
+    pub fn has_unflushed(&self) -> bool {
+        self.open_bytes > 0
     }
 
     /// Messages written so far, over all topics.

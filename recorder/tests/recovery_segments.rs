@@ -274,6 +274,45 @@ fn finalize_merges_a_torn_segment_and_a_finished_one() {
 }
 
 #[test]
+fn finalize_drops_what_a_successor_repeated_from_the_publishers_history() {
+    let dir = TempDir::new("repeats");
+    let path = dir.join("run.mcap");
+    // The first recorder flushed ticks 0..60 and was killed; its successor received the
+    // publishers' last samples (from tick 40 on: the same samples, the same stamps) and
+    // recorded on to tick 100.
+    let (_, kept) = incarnation(&path, 1, 0..60, 20, 30);
+    assert_eq!(kept, (0..60).collect::<Vec<_>>());
+    incarnation(&path, 2, 40..100, 20, 0);
+    let done = finalize(&path, Compression::Zstd, 256).unwrap();
+    println!("{done}");
+    assert_eq!(done.segments[0].duplicates, 0);
+    assert_eq!(done.segments[1].duplicates, 2 * 20);
+    assert_eq!(done.segments[1].messages, 2 * 40);
+    assert!(
+        done.to_string().contains("40 repeated messages dropped"),
+        "{done}"
+    );
+    let merged = read_trace(&path).unwrap();
+    assert!(merged.complete, "{:?}", merged.damage);
+    for topic in [SIM_TRUTH.name, STATE.name] {
+        let r = merged.check_ticks(topic);
+        assert!(
+            r.is_contiguous() && r.duplicates.is_empty(),
+            "{topic}: {r:?}"
+        );
+        assert_eq!(merged.ticks(topic), (0..100).collect::<Vec<_>>(), "{topic}");
+    }
+    let rec = &merged
+        .metadata
+        .iter()
+        .find(|m| m.name == RECORDING_METADATA)
+        .unwrap()
+        .entries;
+    assert_eq!(rec["segment.1.duplicates"], "40");
+    assert!(!rec.contains_key("segment.0.duplicates"), "{rec:?}");
+}
+
+#[test]
 fn finalize_leaves_a_lone_complete_file_byte_for_byte() {
     let dir = TempDir::new("untouched");
     let path = dir.join("run.mcap");

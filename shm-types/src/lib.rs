@@ -570,13 +570,14 @@ pub struct SimTruth {
 /// The recorder's progress: `recorder/progress`, published when it starts and after each pass
 /// over its inputs.
 /// In lockstep the simulator waits while the recorder lags far behind, so that no sample is
-/// overwritten in the recorder's buffers before it is written.
+/// overwritten in the recorder's buffers before it is written, and no sample a killed recorder
+/// had not flushed has left the publishers' history before its successor connects.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
 #[type_name("rover.RecorderProgress.v1")]
 pub struct RecorderProgress {
-    /// Common header; `tick` is the newest tick of any sample this incarnation has written
-    /// (meaningless while `written` is 0).
+    /// Common header; `tick` is the tick through which this incarnation's samples are in its
+    /// file (flushed to the operating system; meaningless while `written` is 0).
     pub header: Header,
     /// Samples this incarnation has written: 0 from a recorder that has just started, which
     /// has nothing to catch up on.

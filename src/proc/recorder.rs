@@ -1,14 +1,21 @@
 //! The recorder process: every topic into one MCAP file, never on the control path, with the
 //! Foxglove channels a person opens the trace for (frame trees, 3D scene, log; see
-//! `rover_view`). Deep subscriber buffers absorb its lag; chunks are flushed often, so a killed
-//! recorder loses at most its last chunk; on SIGTERM it drains every buffer before it finishes
-//! the file. Each incarnation records into its own segment of `recorder.path` (the path itself,
-//! or `<path>.part<k>` when an earlier incarnation of the run left one), so a restart never
-//! touches what was recorded before; the launcher joins the segments with `recorder::finalize`.
+//! `rover_view`). Deep subscriber buffers absorb its lag; on SIGTERM it drains every buffer
+//! before it finishes the file. Each incarnation records into its own segment of
+//! `recorder.path` (the path itself, or `<path>.part<k>` when an earlier incarnation of the run
+//! left one), so a restart never touches what was recorded before; the launcher joins the
+//! segments with `recorder::finalize`, which drops what two segments both hold.
+//!
+//! Nothing is lost across a recorder kill in lockstep: it closes its chunks itself, at the end
+//! of a pass, at least every [`FLUSH_TICKS`] ticks, and reports as its progress only the tick
+//! through which its file holds every topic; the simulator stays within
+//! [`RECORDER_MAX_LAG`] of that, and a successor's taps receive the publishers' last
+//! [`rover_runtime::HISTORY`] samples, which reach back past it.
 //! Log times follow [`LogClock`]: simulated time on the run's UTC start in lockstep, the wall
 //! clock in real time; publish times are the producers' stamps.
 
 use super::Ctx;
+use super::backpressure::RECORDER_MAX_LAG;
 use super::log_time::{LogClock, utc_now_ns};
 use super::run_info;
 use anyhow::{Context, Result};
@@ -18,12 +25,24 @@ use rover_view::{Message, View};
 use serde::Serialize;
 use shm_types::*;
 use std::collections::BTreeMap;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// Samples the recorder may lag behind before the oldest are overwritten.
 const BUFFER: usize = 1024;
 /// Samples taken from one tap per pass, so that progress is reported while it catches up.
 const PASS: usize = 64;
+/// Ticks written after which the recorder closes its chunk: well within the simulator's lag
+/// bound, so the clock never waits for a flush that waits for the clock.
+pub const FLUSH_TICKS: u64 = RECORDER_MAX_LAG / 2;
+/// Wall time after which the recorder closes its chunk whatever it holds (real time).
+const FLUSH_INTERVAL: Duration = Duration::from_secs(1);
+
+// What a successor must recover (the lag bound past the last flush, a pass beyond the flush
+// bound) fits in the publishers' history.
+const _: () = assert!(
+    RECORDER_MAX_LAG + FLUSH_TICKS + PASS as u64 <= rover_runtime::HISTORY as u64,
+    "the publishers' history must reach back past the recorder's last flush"
+);
 
 /// What a sample of one topic adds to the Foxglove channels.
 type Feed<T> = fn(&mut View, &T, u64, &mut Vec<Message>);
@@ -138,7 +157,7 @@ where
     T: rover_runtime::Payload + Serialize + schemars::JsonSchema + HasHeader,
 {
     let channel = rec.add_topic::<T>(topic.name)?;
-    let input = rt.reader::<T>(topic, BUFFER)?;
+    let input = rt.recording_reader::<T>(topic, BUFFER)?;
     Ok(Box::new(Tap {
         input,
         channel,
@@ -226,7 +245,7 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     let path = std::path::Path::new(&cfg.recorder.path);
     // The first free segment, taken exclusively; earlier segments are not read.
     let mut rec =
-        McapRecorder::create_segment(path, cfg.recorder.compression, cfg.recorder.chunk_kib)
+        McapRecorder::create_segment_manual(path, cfg.recorder.compression, cfg.recorder.chunk_kib)
             .with_context(|| format!("recorder.path = {}", path.display()))?;
     if rec.path() != path {
         tracing::warn!(
@@ -255,7 +274,7 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         tap::<HwMotors>(rt, &mut rec, &HW_MOTORS, View::motors)?,
     ];
     let mut log = LogTap {
-        input: rt.reader::<LogEntry>(&LOG, BUFFER)?,
+        input: rt.recording_reader::<LogEntry>(&LOG, BUFFER)?,
     };
     if let Some(view) = &scene.view {
         view.scene(start_utc_ns, &mut scene.out);
@@ -272,6 +291,9 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     })?;
     let mut written = 0;
     let mut caught_up = true;
+    // The tick through which every topic is in the file, and when the chunk was last closed.
+    let mut flushed: Option<u64> = None;
+    let mut last_flush = Instant::now();
     while !terminating() {
         // A pass is progress: a recorder catching up on a backlog (it does not wait then) is
         // busy, not hung.
@@ -302,7 +324,17 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         } else {
             behind
         };
-        if let Some(tick) = done.filter(|_| written != before) {
+        let due = rec.chunk_full()
+            || last_flush.elapsed() >= FLUSH_INTERVAL
+            || done.is_some_and(|d| d >= flushed.map_or(0, |f| f + FLUSH_TICKS));
+        let mut closed = false;
+        if due && rec.has_unflushed() {
+            rec.flush()?;
+            last_flush = Instant::now();
+            flushed = done.max(flushed);
+            closed = true;
+        }
+        if let Some(tick) = flushed.filter(|_| written != before || closed) {
             progress.publish(&RecorderProgress {
                 header: rt.header(tick, monotonic_ns()),
                 written,

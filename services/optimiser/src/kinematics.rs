@@ -161,7 +161,11 @@ impl RoverModel {
             let mut ata = rows_ata;
             let mut atb = rows_atb;
             for (j, q) in measured.iter().enumerate() {
-                let (wj, qj) = if locked[j] { (LOCK_WEIGHT_M, 0.0) } else { (w, *q) };
+                let (wj, qj) = if locked[j] {
+                    (LOCK_WEIGHT_M, 0.0)
+                } else {
+                    (w, *q)
+                };
                 ata[(3 + j, 3 + j)] += wj * wj;
                 atb[3 + j] += wj * wj * qj;
             }

@@ -28,6 +28,10 @@ pub(crate) const MAX_BUFFER: usize = 1024;
 const MAX_EVENT_ID: usize = 1;
 /// Buffer of control-path subscribers: they want the latest value, not a backlog.
 const CONTROL_BUFFER: usize = 4;
+/// Samples each publisher keeps for a subscriber that connects late and asks for them
+/// ([`Runtime::recording_reader`]): a restarted recorder receives what its predecessor may
+/// have read but not yet written. Control-path subscribers ask for none.
+pub const HISTORY: usize = 512;
 
 /// A process's connection to the run: its node, service prefix and identity.
 pub struct Runtime {
@@ -145,7 +149,7 @@ impl Runtime {
             .max_subscribers(MAX_SUBSCRIBERS)
             .max_nodes(MAX_NODES)
             .subscriber_max_buffer_size(MAX_BUFFER)
-            .history_size(0)
+            .history_size(HISTORY)
             .enable_safe_overflow(true)
     }
 
@@ -184,7 +188,7 @@ impl Runtime {
         topic: &Topic,
         buffer: usize,
     ) -> Result<Input<T>, RuntimeError> {
-        self.subscribe(topic, buffer, true)
+        self.subscribe(topic, buffer, 0, true)
     }
 
     /// An input read when its owner chooses, without a wake-up: publishers do not notify it
@@ -194,13 +198,24 @@ impl Runtime {
         topic: &Topic,
         buffer: usize,
     ) -> Result<Input<T>, RuntimeError> {
-        self.subscribe(topic, buffer, false)
+        self.subscribe(topic, buffer, 0, false)
+    }
+
+    /// A [`reader`](Self::reader) that first receives the last [`HISTORY`] samples (at most
+    /// `buffer`) each publisher sent before it connected: a restarted recorder's taps.
+    pub fn recording_reader<T: Payload>(
+        &self,
+        topic: &Topic,
+        buffer: usize,
+    ) -> Result<Input<T>, RuntimeError> {
+        self.subscribe(topic, buffer, HISTORY, false)
     }
 
     fn subscribe<T: Payload>(
         &self,
         topic: &Topic,
         buffer: usize,
+        history: usize,
         woken: bool,
     ) -> Result<Input<T>, RuntimeError> {
         let (full, factory) = self.pubsub::<T>(topic)?;
@@ -213,6 +228,7 @@ impl Runtime {
         let subscriber = factory
             .subscriber_builder()
             .buffer_size(buffer)
+            .history_request(history.min(buffer))
             .create()
             .map_err(|e| port_err("subscriber", format!("{e:?}")))?;
         let listener = if woken {
