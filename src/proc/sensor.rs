@@ -36,7 +36,7 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     let period_ns = ctx.period().as_nanos() as u64;
     let mut metronome = Metronome::new(ctx.period());
     let mut tick = rover_runtime::first_tick(period_ns, monotonic_ns() + period_ns);
-    let mut last_stamp = 0u64;
+    let mut last_raw: Option<u64> = None;
     let mut skipped = 0;
     while !terminating() {
         if metronome.wait().is_none() {
@@ -52,13 +52,15 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         let Some(raw) = raw_in.latest()? else {
             continue;
         };
-        let dt = if last_stamp == 0 {
-            dt
-        } else {
-            (origin - last_stamp) as f64 * 1e-9
+        // Rates over the hardware's own time base: the periods between its samples, not the
+        // time between two of our reads (a lagging device, or this process starved, would
+        // otherwise scale every wheel rate).
+        let periods = match last_raw {
+            Some(t) if raw.header.tick > t => raw.header.tick - t,
+            _ => 1,
         };
-        last_stamp = origin;
-        conv.convert(&raw, dt, &mut sample);
+        last_raw = Some(raw.header.tick);
+        conv.convert(&raw, periods as f64 * dt, &mut sample);
         if origin.saturating_sub(raw.header.stamp_ns) > 3 * ctx.period().as_nanos() as u64 {
             // The hardware has gone quiet: nothing in this sample is current.
             sample.valid = 0;
