@@ -22,10 +22,10 @@ use std::time::{Duration, Instant};
 pub const SPACING_M: f64 = 0.15;
 /// How long the stack may take to be healthy again before the next fault.
 const RECOVERY: Duration = Duration::from_secs(60);
-/// Wall time between two faults, at least: more than the launcher's crash-loop window (a
-/// process that dies within 1 s of its start restarts after a doubled backoff), so that a
-/// lockstep run, twenty times faster than real time, does not make one fault's restart look
-/// like a crash loop to the next.
+/// Wall time between two faults of one process, at least: more than the launcher's crash-loop
+/// window (a process that dies within 1 s of its start restarts after a doubled backoff), so
+/// that a lockstep run, twenty times faster than real time, does not make one fault's restart
+/// look like a crash loop to the next. Faults of other processes need not wait for it.
 const MIN_WALL_GAP: Duration = Duration::from_millis(1200);
 
 /// A fault as it was injected.
@@ -226,9 +226,9 @@ pub fn run_one(
         problems.push(format!("{e:#}"));
     }
     // Each fault waits for the rover to have driven SPACING_M since the one before, and for
-    // MIN_WALL_GAP to have passed.
+    // MIN_WALL_GAP to have passed since the last fault of each of its processes.
     let mut at_distance = 0.5 * SPACING_M;
-    let mut not_before = Instant::now();
+    let mut not_before: std::collections::BTreeMap<&str, Instant> = Default::default();
     for (i, fault) in plan.faults.iter().enumerate() {
         if stack.rt.is_none() {
             break;
@@ -236,8 +236,12 @@ pub fn run_one(
         let waiting = Instant::now();
         loop {
             stack.look()?;
+            let now = Instant::now();
             let far = stack.truth.is_some_and(|t| t.distance_m >= at_distance)
-                && Instant::now() >= not_before;
+                && fault
+                    .targets
+                    .iter()
+                    .all(|t| not_before.get(t).is_none_or(|&at| now >= at));
             if far && stack.healthy() {
                 break;
             }
@@ -264,7 +268,9 @@ pub fn run_one(
         }
         at_distance = stack.truth.map_or(0.0, |t| t.distance_m) + SPACING_M;
         injected.push(inject(&mut stack, fault)?);
-        not_before = Instant::now() + MIN_WALL_GAP;
+        for t in &fault.targets {
+            not_before.insert(t, Instant::now() + MIN_WALL_GAP);
+        }
     }
     // Drive on once more, then end the run as Ctrl-C would.
     let end_at = at_distance;
