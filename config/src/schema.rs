@@ -612,6 +612,9 @@ pub struct Controller {
     /// Traction: from the second retry at one point until past it, each wheel is driven to its
     /// rolling rate (the kinematic gains), so every wheel pushes up to what its ground holds.
     pub traction_rate_retry: bool,
+    /// Traction: each wheel on the ground is pulled to its rolling rate at the body's speed
+    /// (proportional, `kinematic_kp`), so a wheel turning ahead of the body loses torque.
+    pub traction_slip_damping: bool,
     /// Traction: slip ratio (ω − ω_roll)/|ω_roll| above which a wheel spins (0.05 to 5).
     pub traction_spin_slip: f64,
     /// Traction: rate at which a spin cap rises again once its wheel grips (N·m/s, 0.01 to
@@ -665,6 +668,7 @@ impl Default for Controller {
             traction_heading_hold: true,
             traction_recovery: true,
             traction_rate_retry: true,
+            traction_slip_damping: true,
             traction_spin_slip: 0.3,
             traction_cap_recover_nm_per_s: 1.0,
             traction_mu_init: 1.0,

@@ -21,6 +21,7 @@ fn cfg(mode: ControllerMode, parts: bool) -> LaunchConfig {
     t.traction_heading_hold = parts;
     t.traction_recovery = parts;
     t.traction_rate_retry = parts;
+    t.traction_slip_damping = parts;
     c
 }
 
@@ -362,4 +363,33 @@ fn a_wheel_spinning_in_the_air_is_braked_to_its_rolling_rate() {
         "{}",
         a.torque_nm[0]
     );
+}
+
+#[test]
+fn slip_damping_takes_torque_from_a_wheel_turning_ahead_and_none_from_rolling_ones() {
+    let mut c = cfg(ControllerMode::Traction, false);
+    c.controller.traction_slip_damping = true;
+    let kp = c.controller.kinematic_kp;
+    let mut damped = Controller::new(&c);
+    let mut free = Controller::new(&cfg(ControllerMode::Traction, false));
+    let v = 0.1;
+    let t = (0.6, 12.0, 4.0);
+    let mut rates = [v / R; WHEELS];
+    // Every wheel rolling: the same command as without the part.
+    for k in 0..100 {
+        let a = tick(&mut damped, k, v, rates, 0.0, t);
+        let b = tick(&mut free, k, v, rates, 0.0, t);
+        assert_eq!(a.torque_nm, b.torque_nm, "tick {k}");
+    }
+    // One wheel 1 rad/s ahead of its rolling rate, one 0.5 rad/s behind: kp per rad/s each.
+    rates[2] += 1.0;
+    rates[4] -= 0.5;
+    let a = tick(&mut damped, 100, v, rates, 0.0, t);
+    let b = tick(&mut free, 100, v, rates, 0.0, t);
+    let d: Vec<f64> = (0..WHEELS)
+        .map(|w| a.correction_nm[w] - b.correction_nm[w])
+        .collect();
+    assert!((d[2] + kp).abs() < 1e-9, "{d:?}");
+    assert!((d[4] - 0.5 * kp).abs() < 1e-9, "{d:?}");
+    assert!(d[0].abs() < 1e-12 && d[5].abs() < 1e-12, "{d:?}");
 }

@@ -7,6 +7,11 @@
 //! could take); the distribution of equation (7); the heading correction; the caps, whose cut
 //! torque goes to the wheels that grip in proportion to their normal force. With every part off
 //! this is torque mode's command, bit for bit.
+//!
+//! The slip damping (`controller.traction_slip_damping`) then pulls each wheel on the ground
+//! to its rolling rate at the body's speed (proportional, the kinematic loops' gain): a wheel
+//! that turns ahead of the body loses torque and one held back gets more, and where every wheel
+//! rolls it adds nothing.
 
 use super::friction::FrictionEstimate;
 use super::heading::HeadingHold;
@@ -63,6 +68,8 @@ pub struct TractionParams {
     pub recovery: bool,
     /// `controller.traction_rate_retry`.
     pub rate_retry: bool,
+    /// `controller.traction_slip_damping`.
+    pub slip_damping: bool,
     /// The wheel-rate loops' gains (`controller.kinematic_kp`, `kinematic_ki`).
     pub rate_gains: (f64, f64),
     /// The wheel-rate loops' gain for a wheel in the air ([`crate::free_wheel_kp`]).
@@ -99,6 +106,7 @@ impl TractionParams {
             heading_hold: c.traction_heading_hold,
             recovery: c.traction_recovery,
             rate_retry: c.traction_rate_retry,
+            slip_damping: c.traction_slip_damping,
             rate_gains: (c.kinematic_kp, c.kinematic_ki),
             free_kp: crate::free_wheel_kp(cfg.rover.wheel_inertia(), cfg.stack.control_dt()),
             spin_slip: c.traction_spin_slip,
@@ -335,6 +343,22 @@ impl Traction {
             if i.touching & (1 << w.index()) != 0 {
                 target[w.index()] += side;
                 correction[w.index()] += side;
+            }
+        }
+        if self.p.slip_damping {
+            // A wheel turning ahead of the body loses torque, one held back gets more.
+            let (kp, _) = self.p.rate_gains;
+            let rolling = i.map.rates(v);
+            for k in (0..WHEELS).filter(|k| i.touching & (1 << k) != 0) {
+                if let Some(omega) = i.rates[k] {
+                    let fb = kp * (rolling[k] - omega);
+                    let fb = fb.clamp(
+                        -self.p.torque_max - target[k],
+                        self.p.torque_max - target[k],
+                    );
+                    target[k] += fb;
+                    correction[k] += fb;
+                }
             }
         }
 
