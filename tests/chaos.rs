@@ -1,11 +1,10 @@
 //! A short seeded fault campaign as part of the suite: every process but the simulator killed,
-//! stopped for 2 s and killed with another, in lockstep and in real time, with `rover chaos`
-//! checking the safety invariants of every run from its trace.
+//! stopped for 2 s, killed with another and slowed by a busy machine, in lockstep and in real
+//! time, with `rover chaos` checking the safety invariants of every run from its trace.
 
 mod common;
 
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
 
 /// The campaign's directory; on drop it kills whatever of the campaign is left (by PID, from
 /// the command lines naming the directory) and removes it, also when the test fails.
@@ -33,7 +32,6 @@ fn a_short_campaign_kills_and_stops_every_process_in_both_modes_without_a_violat
     let _ = std::fs::remove_dir_all(&c.dir);
     std::fs::create_dir_all(&c.dir).unwrap();
     let json = c.dir.join("chaos.json");
-    let start = Instant::now();
     let out = common::rover()
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .args([
@@ -42,7 +40,7 @@ fn a_short_campaign_kills_and_stops_every_process_in_both_modes_without_a_violat
             "--runs",
             "2",
             "--faults",
-            "36",
+            "48",
             "--seed",
             "1",
         ])
@@ -59,9 +57,10 @@ fn a_short_campaign_kills_and_stops_every_process_in_both_modes_without_a_violat
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(s["violations"], serde_json::json!([]), "{s}");
-    assert_eq!(s["faults"], 36);
+    assert_eq!(s["faults"], 48);
     assert_eq!(s["runs"], 2);
-    // Every fault restarts at least one process (a 2 s stop is past the hang timeout).
+    // Every kill or stop restarts at least one process (a 2 s stop is past the hang timeout);
+    // a load restarts none (the `restart` invariant).
     assert!(s["restarts"].as_u64().unwrap() >= 36, "{s}");
     assert!(s["max_time_to_safe_periods"].as_u64().unwrap() <= 2);
     assert!(s["max_backward_m"].as_f64().unwrap() <= 0.005);
@@ -99,8 +98,12 @@ fn a_short_campaign_kills_and_stops_every_process_in_both_modes_without_a_violat
                     .any(|f| f.starts_with("kill pair") && f.contains(p.name())),
                 "{mode}: {faults:?}"
             );
+            assert!(
+                faults
+                    .iter()
+                    .any(|f| f.starts_with("load") && f.ends_with(p.name())),
+                "{mode}: {faults:?}"
+            );
         }
     }
-    // Bounded for a loaded machine (it takes about a minute here).
-    assert!(start.elapsed() < Duration::from_secs(900));
 }

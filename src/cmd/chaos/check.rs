@@ -10,8 +10,9 @@ use serde::Serialize;
 pub const MAX_BACKWARD_M: f64 = 0.005;
 /// Its speed may reach this multiple of `controller.speed_mps`.
 pub const MAX_SPEED_FACTOR: f64 = 1.5;
-/// A killed recorder takes with it what it had received but not yet written (its open chunk and
-/// its backlog): samples stamped up to this long before the fault (ns) count as its outage.
+/// In real time a killed recorder takes with it what it had received but not yet written and
+/// the publishers' history no longer holds: samples stamped up to this long before the fault
+/// (ns) count as its outage.
 const RECORDER_BACKLOG_NS: u64 = 1_000_000_000;
 /// After the fault ends, the successor may take this long to record again (ns).
 const OUTAGE_TAIL_NS: u64 = 1_000_000_000;
@@ -61,8 +62,14 @@ fn output_topic(process: &str) -> Option<&'static str> {
 }
 
 /// Checks one run; `run` is its index, `deadline` the driver's `deadline_periods`, `speed` the
-/// set speed (m/s).
-pub fn check(run: usize, r: &RunResult, deadline: u64, speed: f64) -> (Figures, Vec<Violation>) {
+/// set speed (m/s); `lockstep`: the trace loses nothing, also across a recorder's outage.
+pub fn check(
+    run: usize,
+    r: &RunResult,
+    deadline: u64,
+    speed: f64,
+    lockstep: bool,
+) -> (Figures, Vec<Violation>) {
     let mut v = Vec::new();
     let mut f = Figures::default();
     let mut flag = |fault: Option<usize>, tick: Option<u64>, invariant: &str, detail: String| {
@@ -174,7 +181,7 @@ pub fn check(run: usize, r: &RunResult, deadline: u64, speed: f64) -> (Figures, 
     }
 
     for (i, inj) in r.injected.iter().enumerate() {
-        if matches!(inj.fault.kind, Kind::Stop(_)) {
+        if matches!(inj.fault.kind, Kind::Stop(_) | Kind::Load(_)) {
             continue;
         }
         for (name, &pid) in inj.fault.targets.iter().zip(&inj.pids) {
@@ -199,11 +206,35 @@ pub fn check(run: usize, r: &RunResult, deadline: u64, speed: f64) -> (Figures, 
         }
     }
 
+    // No process restarts that no kill (or stop, which the launcher may take for a hang) hit.
+    if let Some(by) = r.summary.as_ref().map(|s| &s["restarts_by_process"])
+        && let Some(by) = by.as_object()
+    {
+        for (name, n) in by {
+            let n = n.as_u64().unwrap_or(0);
+            let hit = r
+                .injected
+                .iter()
+                .filter(|inj| !matches!(inj.fault.kind, Kind::Load(_)))
+                .filter(|inj| inj.fault.targets.contains(&name.as_str()))
+                .count() as u64;
+            if n > hit {
+                flag(
+                    None,
+                    None,
+                    "restart",
+                    format!("{name} restarted {n} times, killed or stopped {hit} times"),
+                );
+            }
+        }
+    }
+
     // The simulator publishes every tick and is never faulted: what its topics lack, the
-    // recorder lost; only its own outages may explain it.
+    // recorder lost; in real time only its own outages may explain it, in lockstep nothing.
     let outages: Vec<(u64, u64)> = r
         .injected
         .iter()
+        .filter(|_| !lockstep)
         .filter(|inj| {
             inj.fault
                 .targets

@@ -367,6 +367,11 @@ fn inject(stack: &mut Stack, fault: &Fault) -> Result<Injected> {
             }
             gone_at.unwrap_or_else(monotonic_ns)
         }
+        Kind::Load(d) => {
+            let _squeezed = Squeeze::apply(pids[0]);
+            busy_for(*d);
+            monotonic_ns()
+        }
     };
     Ok(Injected {
         fault: fault.clone(),
@@ -375,4 +380,83 @@ fn inject(stack: &mut Stack, fault: &Fault) -> Result<Injected> {
         at_ns,
         end_ns,
     })
+}
+
+/// Busy loops on every core (two per core) for `d`.
+fn busy_for(d: Duration) {
+    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let until = Instant::now() + d;
+    std::thread::scope(|s| {
+        for _ in 0..2 * cores {
+            s.spawn(move || {
+                let mut x = 0u64;
+                while Instant::now() < until {
+                    for _ in 0..10_000 {
+                        x = std::hint::black_box(
+                            x.wrapping_mul(6364136223846793005).wrapping_add(1),
+                        );
+                    }
+                }
+            });
+        }
+    });
+}
+
+/// A process squeezed onto one core, every thread of it, and to the lowest priority where the
+/// injector may raise it back (as root; an unprivileged one could lower it, never restore it);
+/// dropped, each thread gets its priority and cores back.
+struct Squeeze {
+    threads: Vec<(libc::pid_t, libc::c_int, libc::cpu_set_t)>,
+}
+
+impl Squeeze {
+    fn apply(pid: u32) -> Self {
+        let mut threads = Vec::new();
+        let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+            return Self { threads };
+        };
+        let last = std::thread::available_parallelism().map_or(1, |n| n.get()) - 1;
+        // SAFETY: geteuid has no preconditions.
+        let may_renice = unsafe { libc::geteuid() } == 0;
+        for tid in tasks
+            .flatten()
+            .filter_map(|e| e.file_name().to_str()?.parse().ok())
+        {
+            // SAFETY: plain syscalls on a thread of a process this injector's run started; the
+            // sets are initialised before use.
+            unsafe {
+                *libc::__errno_location() = 0;
+                let nice = libc::getpriority(libc::PRIO_PROCESS, tid as libc::id_t);
+                if nice == -1 && *libc::__errno_location() != 0 {
+                    continue;
+                }
+                let mut cpus: libc::cpu_set_t = std::mem::zeroed();
+                let size = std::mem::size_of::<libc::cpu_set_t>();
+                if libc::sched_getaffinity(tid, size, &mut cpus) != 0 {
+                    continue;
+                }
+                let mut one: libc::cpu_set_t = std::mem::zeroed();
+                libc::CPU_SET(last, &mut one);
+                if may_renice {
+                    libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, 19);
+                }
+                libc::sched_setaffinity(tid, size, &one);
+                threads.push((tid, nice, cpus));
+            }
+        }
+        Self { threads }
+    }
+}
+
+impl Drop for Squeeze {
+    fn drop(&mut self) {
+        let size = std::mem::size_of::<libc::cpu_set_t>();
+        for (tid, nice, cpus) in &self.threads {
+            // SAFETY: as in `apply`; a thread gone meanwhile makes these fail harmlessly.
+            unsafe {
+                libc::setpriority(libc::PRIO_PROCESS, *tid as libc::id_t, *nice);
+                libc::sched_setaffinity(*tid, size, cpus);
+            }
+        }
+    }
 }

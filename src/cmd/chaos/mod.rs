@@ -179,6 +179,7 @@ pub fn run(args: &ChaosArgs) -> Result<()> {
             &result,
             c.motor_driver.deadline_periods,
             c.controller.speed_mps,
+            plan.mode == rover_config::TimeMode::Lockstep,
         );
         crate::cmd::output::print(&format!(
             "{i:>3}  {:<8}  {:>6}  {:>8}  {:>11}  {:>8.2} mm  {:>6.3} m/s  {:>6.0} ms  {:>6}  {:>10}  {}\n",

@@ -3,10 +3,10 @@
 //!
 //! Faults go round the six processes that may fail without ending the run (the simulator's death
 //! ends it), in a new seeded order each round, and each process's faults cycle through the kinds
-//! (a kill, a stop for a while, a kill of two processes at once) from where its place in the
-//! first round puts it, so every kind, double kills too, comes from the first round on. So `k`
-//! faults of one run reach every process ⌈k/6⌉ or ⌊k/6⌋ times, and 18 faults give each process
-//! each kind once.
+//! (a kill, a stop for a while, a kill of two processes at once, a busy machine that squeezes
+//! the process) from where its place in the first round puts it, so every kind, double kills
+//! too, comes from the first round on. So `k` faults of one run reach every process ⌈k/6⌉ or
+//! ⌊k/6⌋ times, and 24 faults give each process each kind once.
 
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
@@ -27,6 +27,10 @@ pub fn targets() -> Vec<&'static str> {
 
 /// Shortest and longest random stop.
 const STOP_RANGE_S: (f64, f64) = (0.1, 2.5);
+/// Shortest and longest random load.
+const LOAD_RANGE_S: (f64, f64) = (1.0, 4.0);
+/// Kinds a process's faults cycle through.
+const KINDS: usize = 4;
 
 /// One fault.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,6 +42,9 @@ pub enum Kind {
     Stop(Duration),
     /// SIGKILL of two processes at once.
     KillPair,
+    /// For this long, busy loops on every core beside the stack, and the process squeezed onto
+    /// one core at the lowest priority: it must be slowed, never restarted.
+    Load(Duration),
 }
 
 impl Kind {
@@ -47,6 +54,7 @@ impl Kind {
             Self::Kill => "kill".into(),
             Self::Stop(d) => format!("stop {:.2} s", d.as_secs_f64()),
             Self::KillPair => "kill pair".into(),
+            Self::Load(d) => format!("load {:.2} s", d.as_secs_f64()),
         }
     }
 }
@@ -86,7 +94,7 @@ pub fn plan(
             let mut list = Vec::with_capacity(n);
             let all = targets();
             let mut order = all.clone();
-            // Per process: the kind its next fault is (0 kill, 1 stop, 2 kill pair).
+            // Per process: the kind its next fault is (0 kill, 1 stop, 2 kill pair, 3 load).
             let mut next_kind: Vec<usize> = vec![0; all.len()];
             for i in 0..n {
                 if i % order.len() == 0 {
@@ -94,20 +102,23 @@ pub fn plan(
                     if i == 0 {
                         for (place, t) in order.iter().enumerate() {
                             let k = all.iter().position(|a| a == t).unwrap_or(0);
-                            next_kind[k] = place % 3;
+                            next_kind[k] = place % KINDS;
                         }
                     }
                 }
                 let target = order[i % order.len()];
                 let k = all.iter().position(|a| *a == target).unwrap_or(0);
                 let this_kind = next_kind[k];
-                next_kind[k] = (this_kind + 1) % 3;
+                next_kind[k] = (this_kind + 1) % KINDS;
                 let kind = match this_kind {
                     0 => Kind::Kill,
                     1 => Kind::Stop(stop.unwrap_or_else(|| {
                         Duration::from_secs_f64(rng.random_range(STOP_RANGE_S.0..STOP_RANGE_S.1))
                     })),
-                    _ => Kind::KillPair,
+                    2 => Kind::KillPair,
+                    _ => Kind::Load(Duration::from_secs_f64(
+                        rng.random_range(LOAD_RANGE_S.0..LOAD_RANGE_S.1),
+                    )),
                 };
                 let mut targets = vec![target];
                 if kind == Kind::KillPair {
@@ -164,18 +175,21 @@ mod tests {
     }
 
     #[test]
-    fn eighteen_faults_give_each_process_each_kind_and_a_seed_gives_one_plan() {
-        let p = plan(1, 18, 7, Some(Duration::from_secs(2)), &BOTH);
+    fn twenty_four_faults_give_each_process_each_kind_and_a_seed_gives_one_plan() {
+        let p = plan(1, 24, 7, Some(Duration::from_secs(2)), &BOTH);
         for t in targets() {
             let mut kinds: Vec<_> = p[0]
                 .faults
                 .iter()
                 .filter(|f| f.targets[0] == t)
-                .map(|f| f.kind.name())
+                .map(|f| f.kind.name().split(' ').next().unwrap_or("").to_string())
                 .collect();
             kinds.sort();
-            assert_eq!(kinds, ["kill", "kill pair", "stop 2.00 s"], "{t}");
+            kinds.dedup();
+            assert_eq!(kinds, ["kill", "load", "stop"], "{t}");
         }
+        let pairs = p[0].faults.iter().filter(|f| f.kind == Kind::KillPair);
+        assert_eq!(pairs.count(), 6);
         assert_eq!(plan(2, 30, 5, None, &BOTH), plan(2, 30, 5, None, &BOTH));
         assert_ne!(plan(2, 30, 5, None, &BOTH), plan(2, 30, 6, None, &BOTH));
     }
@@ -184,8 +198,13 @@ mod tests {
     fn every_kind_comes_in_the_first_round_and_modes_follow_the_choice() {
         for seed in 0..20 {
             let p = plan(1, 6, seed, None, &BOTH);
+            let kinds = |f: &Fault| f.kind.name().split(' ').next().unwrap_or("").to_string();
+            let mut seen: Vec<String> = p[0].faults.iter().map(kinds).collect();
+            seen.sort();
+            seen.dedup();
+            assert_eq!(seen, ["kill", "load", "stop"], "seed {seed}");
             let pairs = p[0].faults.iter().filter(|f| f.kind == Kind::KillPair);
-            assert_eq!(pairs.count(), 2, "seed {seed}");
+            assert!(pairs.count() >= 1, "seed {seed}");
         }
         let p = plan(3, 9, 1, None, &[TimeMode::Realtime]);
         assert!(p.iter().all(|r| r.mode == TimeMode::Realtime));
