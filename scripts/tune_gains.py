@@ -14,6 +14,7 @@ about gains). Families (reference in brackets):
   velocity   controller.kp / ki (the body-speed PID    torque, torque-equal [speed-kinematic]
              whose correction Mc is distributed by
              normal force)
+  damping    controller.traction_damping_kp (one gain) traction [speed-kinematic]
 
 Each grid point is a `rover campaign` in OUT/<family>-kp<kp>-ki<ki> (resumable: a re-run skips
 what is done). Prints a Markdown table per family and the chosen gains.
@@ -54,23 +55,36 @@ FAMILIES = {
         [1.5, 3.0, 6.0],
         [3.0, 6.0, 12.0, 24.0],
     ),
+    # One gain: its ki grid is [None].
+    "damping": (
+        ("controller.traction_damping_kp",),
+        ("traction",),
+        "speed-kinematic",
+        [0.1, 0.2, 0.4, 0.8, 1.6],
+        [None],
+    ),
 }
 # The units of each family's kp and ki, for the table.
 UNITS = {
     "wheel": ("N·m·s/rad", "N·m/rad"),
     "kinematic": ("N·m·s/rad", "N·m/rad"),
     "velocity": ("N·m·s/m", "N·m/m"),
+    "damping": ("N·m·s/rad", "–"),
 }
 SPEED_MPS = 0.1
 MIN_SPEED_FRACTION = 0.9
 
 
 def run_point(rover, spec, out, keys, modes, reference, kp, ki):
-    d = os.path.join(out, f"{modes[0]}-kp{kp}-ki{ki}")
+    d = os.path.join(out, f"{modes[0]}-kp{kp}" + (f"-ki{ki}" if ki is not None else ""))
     cmd = [
-        rover, "campaign", spec, "--out", d, "--quiet", "--modes", ",".join((reference,) + modes),
-        "--set", f"{keys[0]}={kp}", "--set", f"{keys[1]}={ki}",
+        # `rover campaign` compares every mode with torque: it always runs.
+        rover, "campaign", spec, "--out", d, "--quiet",
+        "--modes", ",".join(dict.fromkeys(("torque", reference) + modes)),
+        "--set", f"{keys[0]}={kp}",
     ]
+    if ki is not None:
+        cmd += ["--set", f"{keys[1]}={ki}"]
     # A campaign whose runs did not all finish still writes runs.csv and exits 0; a launch
     # error exits non-zero.
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
@@ -127,7 +141,8 @@ def main():
         print(f"| kp ({kp_unit}) | ki ({ki_unit}) | median S (m) | finished | mean speed (m/s) | feasible |")
         print("|---:|---:|---:|---:|---:|:---:|")
         for r in results:
-            print(f"| {r['kp']} | {r['ki']} | {r['median_slip']:.4f} | {r['finished']}/{r['runs']} "
+            ki = "–" if r["ki"] is None else r["ki"]
+            print(f"| {r['kp']} | {ki} | {r['median_slip']:.4f} | {r['finished']}/{r['runs']} "
                   f"| {r['mean_speed']:.4f} | {'yes' if r['feasible'] else 'no'} |")
         feasible = [r for r in results if r["feasible"]]
         if not feasible:
@@ -135,8 +150,10 @@ def main():
             continue
         best = min(feasible, key=lambda r: r["median_slip"])
         chosen[fam] = best
-        print(f"\nchosen: {keys[0]} = {best['kp']}, {keys[1]} = {best['ki']} "
-              f"(median S {best['median_slip']:.4f} m)")
+        gains = f"{keys[0]} = {best['kp']}"
+        if best["ki"] is not None:
+            gains += f", {keys[1]} = {best['ki']}"
+        print(f"\nchosen: {gains} (median S {best['median_slip']:.4f} m)")
     return 0 if len(chosen) == len(a.family or FAMILIES) else 1
 
 

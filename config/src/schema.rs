@@ -613,8 +613,10 @@ pub struct Controller {
     /// rolling rate (the kinematic gains), so every wheel pushes up to what its ground holds.
     pub traction_rate_retry: bool,
     /// Traction: each wheel on the ground is pulled to its rolling rate at the body's speed
-    /// (proportional, `kinematic_kp`), so a wheel turning ahead of the body loses torque.
+    /// (proportional, `traction_damping_kp`), so a wheel turning ahead of the body loses torque.
     pub traction_slip_damping: bool,
+    /// Traction: gain of the slip damping (N·m per rad/s, 0 to 100).
+    pub traction_damping_kp: f64,
     /// Traction: slip ratio (ω − ω_roll)/|ω_roll| above which a wheel spins (0.05 to 5).
     pub traction_spin_slip: f64,
     /// Traction: rate at which a spin cap rises again once its wheel grips (N·m/s, 0.01 to
@@ -669,6 +671,7 @@ impl Default for Controller {
             traction_recovery: true,
             traction_rate_retry: true,
             traction_slip_damping: true,
+            traction_damping_kp: 0.4,
             traction_spin_slip: 0.3,
             traction_cap_recover_nm_per_s: 1.0,
             traction_mu_init: 1.0,
@@ -1290,6 +1293,12 @@ impl LaunchConfig {
             c.traction_min_scale,
             0.05,
             1.0,
+        )?;
+        range(
+            "controller.traction_damping_kp",
+            c.traction_damping_kp,
+            0.0,
+            100.0,
         )?;
         range(
             "controller.traction_heading_kp",

@@ -369,7 +369,7 @@ fn a_wheel_spinning_in_the_air_is_braked_to_its_rolling_rate() {
 fn slip_damping_takes_torque_from_a_wheel_turning_ahead_and_none_from_rolling_ones() {
     let mut c = cfg(ControllerMode::Traction, false);
     c.controller.traction_slip_damping = true;
-    let kp = c.controller.kinematic_kp;
+    let kp = c.controller.traction_damping_kp;
     let mut damped = Controller::new(&c);
     let mut free = Controller::new(&cfg(ControllerMode::Traction, false));
     let v = 0.1;

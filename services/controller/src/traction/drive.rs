@@ -9,7 +9,7 @@
 //! this is torque mode's command, bit for bit.
 //!
 //! The slip damping (`controller.traction_slip_damping`) then pulls each wheel on the ground
-//! to its rolling rate at the body's speed (proportional, the kinematic loops' gain): a wheel
+//! to its rolling rate at the body's speed (proportional, `traction_damping_kp`): a wheel
 //! that turns ahead of the body loses torque and one held back gets more, and where every wheel
 //! rolls it adds nothing.
 
@@ -70,6 +70,8 @@ pub struct TractionParams {
     pub rate_retry: bool,
     /// `controller.traction_slip_damping`.
     pub slip_damping: bool,
+    /// `controller.traction_damping_kp`.
+    pub damping_kp: f64,
     /// The wheel-rate loops' gains (`controller.kinematic_kp`, `kinematic_ki`).
     pub rate_gains: (f64, f64),
     /// The wheel-rate loops' gain for a wheel in the air ([`crate::free_wheel_kp`]).
@@ -107,6 +109,7 @@ impl TractionParams {
             recovery: c.traction_recovery,
             rate_retry: c.traction_rate_retry,
             slip_damping: c.traction_slip_damping,
+            damping_kp: c.traction_damping_kp.max(0.0),
             rate_gains: (c.kinematic_kp, c.kinematic_ki),
             free_kp: crate::free_wheel_kp(cfg.rover.wheel_inertia(), cfg.stack.control_dt()),
             spin_slip: c.traction_spin_slip,
@@ -347,7 +350,7 @@ impl Traction {
         }
         if self.p.slip_damping {
             // A wheel turning ahead of the body loses torque, one held back gets more.
-            let (kp, _) = self.p.rate_gains;
+            let kp = self.p.damping_kp;
             let rolling = i.map.rates(v);
             for k in (0..WHEELS).filter(|k| i.touching & (1 << k) != 0) {
                 if let Some(omega) = i.rates[k] {
