@@ -4,16 +4,18 @@
 //! It runs `--runs` stacks (lockstep and real time in turn, or one of them: `--mode`) of the
 //! launch description (`--set terrain.kind=slope` and the like for other ground) and
 //! injects `--faults` faults in all into them by PID: SIGKILL, SIGSTOP for a while then SIGCONT,
-//! and SIGKILL of two processes at once, going round the sensor, estimator, optimiser,
-//! controller, motor driver and recorder ([`plan`]). Then, per run ([`check`]):
+//! SIGKILL of two processes at once, and a busy machine with one process squeezed onto a core
+//! (`--kinds`), going round the sensor, estimator, optimiser, controller, motor driver and
+//! recorder ([`plan`]). Then, per run ([`check`]):
 //! - the driver is never armed past its deadline, and safe within `deadline_periods` of the
 //!   last fresh command;
 //! - the rover never rolls back more than 5 mm, nor goes faster than 1.5× the set speed;
 //! - a killed process's successor publishes (the recorder: records) before the run ends; how
 //!   soon is reported, not bounded, since on a busy machine it is the load's as much as the
 //!   stack's (while it is down the driver's safe state is what is checked);
-//! - the trace reads to its end and lacks nothing of the simulator's ticks outside the
-//!   recorder's own outages;
+//! - the trace reads to its end and lacks nothing of the simulator's ticks (in real time:
+//!   outside the recorder's own outages);
+//! - no process restarts more often than kills and stops hit it;
 //! - the run ends as it was ended: the injector interrupts it (SIGINT, as Ctrl-C) once its
 //!   faults are over, the summary says `interrupted`, the trace reaches the last tick, and
 //!   nothing (process, shared memory, lock) is left behind.
@@ -48,6 +50,9 @@ pub struct ChaosArgs {
     /// Seed of the fault plan (and, plus the run's index, of each run's sensor noise).
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// The kinds of fault, comma-separated (every kind by default).
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "KIND,...")]
+    kinds: Vec<plan::KindChoice>,
     /// Every stop lasts this long (s); random within 0.1–2.5 s otherwise.
     #[arg(long, value_name = "SECONDS")]
     stop_s: Option<f64>,
@@ -121,7 +126,14 @@ pub fn run(args: &ChaosArgs) -> Result<()> {
     }
     let cfg = args.launch.load()?;
     let stop = args.stop_s.map(Duration::from_secs_f64);
-    let plans = plan::plan(args.runs, args.faults, args.seed, stop, &args.mode.modes());
+    let plans = plan::plan(
+        args.runs,
+        args.faults,
+        args.seed,
+        stop,
+        &args.mode.modes(),
+        &args.kinds,
+    );
     let mut launch: Vec<String> = args
         .launch
         .path()

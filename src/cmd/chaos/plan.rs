@@ -29,8 +29,27 @@ pub fn targets() -> Vec<&'static str> {
 const STOP_RANGE_S: (f64, f64) = (0.1, 2.5);
 /// Shortest and longest random load.
 const LOAD_RANGE_S: (f64, f64) = (1.0, 4.0);
-/// Kinds a process's faults cycle through.
-const KINDS: usize = 4;
+/// The kinds of fault a plan draws from, in the order each process's faults cycle through
+/// them (`rover chaos --kinds`).
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KindChoice {
+    /// SIGKILL.
+    Kill,
+    /// SIGSTOP for a while.
+    Stop,
+    /// SIGKILL of two processes at once.
+    Pair,
+    /// A busy machine, the process squeezed.
+    Load,
+}
+
+/// Every kind.
+pub const ALL_KINDS: [KindChoice; 4] = [
+    KindChoice::Kill,
+    KindChoice::Stop,
+    KindChoice::Pair,
+    KindChoice::Load,
+];
 
 /// One fault.
 #[derive(Debug, Clone, PartialEq)]
@@ -78,15 +97,22 @@ pub struct RunPlan {
 }
 
 /// The plan of `runs` runs sharing `faults` faults (the first runs take one more when they do
-/// not divide), in the time modes of `modes` in turn, seeded by `seed`; `stop` fixes the
-/// duration of every stop (random within 0.1–2.5 s otherwise).
+/// not divide), in the time modes of `modes` in turn, of the kinds of `kinds` (all when empty),
+/// seeded by `seed`; `stop` fixes the duration of every stop (random within 0.1–2.5 s
+/// otherwise).
 pub fn plan(
     runs: usize,
     faults: usize,
     seed: u64,
     stop: Option<Duration>,
     modes: &[TimeMode],
+    kinds: &[KindChoice],
 ) -> Vec<RunPlan> {
+    let kinds = if kinds.is_empty() {
+        &ALL_KINDS[..]
+    } else {
+        kinds
+    };
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..runs)
         .map(|r| {
@@ -94,7 +120,7 @@ pub fn plan(
             let mut list = Vec::with_capacity(n);
             let all = targets();
             let mut order = all.clone();
-            // Per process: the kind its next fault is (0 kill, 1 stop, 2 kill pair, 3 load).
+            // Per process: the index in `kinds` of its next fault's kind.
             let mut next_kind: Vec<usize> = vec![0; all.len()];
             for i in 0..n {
                 if i % order.len() == 0 {
@@ -102,21 +128,21 @@ pub fn plan(
                     if i == 0 {
                         for (place, t) in order.iter().enumerate() {
                             let k = all.iter().position(|a| a == t).unwrap_or(0);
-                            next_kind[k] = place % KINDS;
+                            next_kind[k] = place % kinds.len();
                         }
                     }
                 }
                 let target = order[i % order.len()];
                 let k = all.iter().position(|a| *a == target).unwrap_or(0);
                 let this_kind = next_kind[k];
-                next_kind[k] = (this_kind + 1) % KINDS;
-                let kind = match this_kind {
-                    0 => Kind::Kill,
-                    1 => Kind::Stop(stop.unwrap_or_else(|| {
+                next_kind[k] = (this_kind + 1) % kinds.len();
+                let kind = match kinds[this_kind] {
+                    KindChoice::Kill => Kind::Kill,
+                    KindChoice::Stop => Kind::Stop(stop.unwrap_or_else(|| {
                         Duration::from_secs_f64(rng.random_range(STOP_RANGE_S.0..STOP_RANGE_S.1))
                     })),
-                    2 => Kind::KillPair,
-                    _ => Kind::Load(Duration::from_secs_f64(
+                    KindChoice::Pair => Kind::KillPair,
+                    KindChoice::Load => Kind::Load(Duration::from_secs_f64(
                         rng.random_range(LOAD_RANGE_S.0..LOAD_RANGE_S.1),
                     )),
                 };
@@ -146,7 +172,7 @@ mod tests {
 
     #[test]
     fn faults_are_shared_out_alternate_modes_and_reach_every_process() {
-        let p = plan(3, 40, 1, None, &BOTH);
+        let p = plan(3, 40, 1, None, &BOTH, &[]);
         assert_eq!(
             p.iter().map(|r| r.faults.len()).collect::<Vec<_>>(),
             [14, 13, 13]
@@ -176,7 +202,7 @@ mod tests {
 
     #[test]
     fn twenty_four_faults_give_each_process_each_kind_and_a_seed_gives_one_plan() {
-        let p = plan(1, 24, 7, Some(Duration::from_secs(2)), &BOTH);
+        let p = plan(1, 24, 7, Some(Duration::from_secs(2)), &BOTH, &[]);
         for t in targets() {
             let mut kinds: Vec<_> = p[0]
                 .faults
@@ -190,14 +216,20 @@ mod tests {
         }
         let pairs = p[0].faults.iter().filter(|f| f.kind == Kind::KillPair);
         assert_eq!(pairs.count(), 6);
-        assert_eq!(plan(2, 30, 5, None, &BOTH), plan(2, 30, 5, None, &BOTH));
-        assert_ne!(plan(2, 30, 5, None, &BOTH), plan(2, 30, 6, None, &BOTH));
+        assert_eq!(
+            plan(2, 30, 5, None, &BOTH, &[]),
+            plan(2, 30, 5, None, &BOTH, &[])
+        );
+        assert_ne!(
+            plan(2, 30, 5, None, &BOTH, &[]),
+            plan(2, 30, 6, None, &BOTH, &[])
+        );
     }
 
     #[test]
     fn every_kind_comes_in_the_first_round_and_modes_follow_the_choice() {
         for seed in 0..20 {
-            let p = plan(1, 6, seed, None, &BOTH);
+            let p = plan(1, 6, seed, None, &BOTH, &[]);
             let kinds = |f: &Fault| f.kind.name().split(' ').next().unwrap_or("").to_string();
             let mut seen: Vec<String> = p[0].faults.iter().map(kinds).collect();
             seen.sort();
@@ -206,7 +238,18 @@ mod tests {
             let pairs = p[0].faults.iter().filter(|f| f.kind == Kind::KillPair);
             assert!(pairs.count() >= 1, "seed {seed}");
         }
-        let p = plan(3, 9, 1, None, &[TimeMode::Realtime]);
+        let p = plan(3, 9, 1, None, &[TimeMode::Realtime], &[]);
         assert!(p.iter().all(|r| r.mode == TimeMode::Realtime));
+        // Only the kinds asked for.
+        let p = plan(1, 12, 3, None, &BOTH, &[KindChoice::Load, KindChoice::Kill]);
+        assert!(
+            p[0].faults
+                .iter()
+                .all(|f| matches!(f.kind, Kind::Load(_) | Kind::Kill))
+        );
+        assert_eq!(
+            p[0].faults.iter().filter(|f| f.kind == Kind::Kill).count(),
+            6
+        );
     }
 }
