@@ -51,7 +51,7 @@ pub fn hw_sensors(tick: u64) -> HwSensors {
         encoder_counts: std::array::from_fn(|i| (t * 1300.0) as i64 + i as i64 * 7),
         bogie_counts: [2048 + (noise(tick, 1) * 30.0) as u32, 2040],
         fork_counts: 2050 + (noise(tick, 2).abs() * 40.0) as u32,
-        reserved: 0,
+        amplifier_override: 0,
         accel_counts: [(noise(tick, 3) * 200.0) as i32, 12, 16_384],
         gyro_counts: [(noise(tick, 4) * 50.0) as i32, -3, 2],
         tactile_counts: std::array::from_fn(|w| {
@@ -97,6 +97,8 @@ pub fn sensors(tick: u64) -> shm_types::Sensors {
         dt_s: PERIOD_S,
         valid: sensor_valid::ALL,
         missed_periods: 0,
+        amplifier_override: 0,
+        reserved: 0,
     }
 }
 

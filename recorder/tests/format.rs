@@ -36,7 +36,7 @@ fn hand_hw_sensors() -> HwSensors {
         encoder_counts: [i64::MIN, -1, 0, 1, 1 << 40, i64::MAX],
         bogie_counts: [0, u32::MAX],
         fork_counts: 4095,
-        reserved: 0,
+        amplifier_override: 1,
         accel_counts: [i32::MIN, 0, i32::MAX],
         gyro_counts: [-5, 6, -7],
         tactile_counts: tactile,
@@ -60,6 +60,8 @@ fn hand_sensors() -> Sensors {
         dt_s: 0.01,
         valid: sensor_valid::ALL & !sensor_valid::encoder(1),
         missed_periods: 3,
+        amplifier_override: 1,
+        reserved: 0,
     }
 }
 
@@ -243,14 +245,14 @@ fn record_hand_values(path: &std::path::Path) -> BTreeMap<&'static str, Expected
         &mut rec,
         &mut exp,
         HW_SENSORS.name,
-        "rover.HwSensors.v1",
+        "rover.HwSensors.v2",
         &[hand_hw_sensors()],
     );
     put(
         &mut rec,
         &mut exp,
         SENSORS.name,
-        "rover.Sensors.v1",
+        "rover.Sensors.v2",
         &[hand_sensors()],
     );
     put(

@@ -44,7 +44,7 @@ pub struct Header {
 /// Raw device readings from the rover hardware (or the simulator playing it): `rover/hw/sensors`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("rover.HwSensors.v1")]
+#[type_name("rover.HwSensors.v2")]
 pub struct HwSensors {
     /// Common header.
     pub header: Header,
@@ -54,8 +54,10 @@ pub struct HwSensors {
     pub bogie_counts: [u32; 2],
     /// Absolute angle sensor of the fork (counts of one turn).
     pub fork_counts: u32,
-    /// Padding, always 0.
-    pub reserved: u32,
+    /// 1 when the amplifiers' own watchdog held the wheels over the period before this sample
+    /// (no motor command in time), 0 when the commands drove them: what a drive's status word
+    /// reports, so that the controller does not integrate against a brake it did not command.
+    pub amplifier_override: u32,
     /// Accelerometer (counts, body frame x forward, y left, z up; specific force).
     pub accel_counts: [i32; 3],
     /// Gyro (counts, body frame).
@@ -68,7 +70,7 @@ pub struct HwSensors {
 /// Sensor readings in SI units, validated: `rover/sensors`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, JsonSchema)]
 #[repr(C)]
-#[type_name("rover.Sensors.v1")]
+#[type_name("rover.Sensors.v2")]
 pub struct Sensors {
     /// Common header.
     pub header: Header,
@@ -92,6 +94,10 @@ pub struct Sensors {
     pub valid: u32,
     /// Periods the metronome skipped because it woke late (real-time mode, cumulative).
     pub missed_periods: u32,
+    /// The hardware sample's [`HwSensors::amplifier_override`].
+    pub amplifier_override: u32,
+    /// Padding, always 0.
+    pub reserved: u32,
 }
 
 /// Validity bits of [`Sensors::valid`] and [`State::valid`].

@@ -49,7 +49,7 @@ impl Plant {
             encoder_counts: [count; WHEELS],
             bogie_counts: [0; 2],
             fork_counts: 0,
-            reserved: 0,
+            amplifier_override: 0,
             accel_counts: [(accel_x / s.accel_lsb) as i32, 0, (G / s.accel_lsb) as i32],
             gyro_counts: [0; 3],
             tactile_counts: tactile,

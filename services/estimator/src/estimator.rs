@@ -422,6 +422,8 @@ mod tests {
             dt_s: DT,
             valid: sensor_valid::ALL,
             missed_periods: 0,
+            amplifier_override: 0,
+            reserved: 0,
         }
     }
 

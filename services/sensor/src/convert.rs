@@ -177,6 +177,8 @@ impl SensorConverter {
         out.dt_s = if dt_ok { dt } else { 0.0 };
         out.valid = valid;
         out.missed_periods = 0;
+        out.amplifier_override = raw.amplifier_override;
+        out.reserved = 0;
     }
 
     /// Updates one encoder: `elapsed` (s, 0 when unknown) is added to the time since its last

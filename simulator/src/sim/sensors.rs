@@ -69,7 +69,7 @@ impl Simulator {
             angle_count(self.link_angle(Link::RightBogie)),
         ];
         hw.fork_counts = angle_count(self.link_angle(Link::Fork));
-        hw.reserved = 0;
+        hw.amplifier_override = u32::from(self.actuation == shm_types::Actuation::Watchdog);
 
         let qb = self.rot(self.h.links[Link::Body as usize]);
         let tlen = self.last.duration(self.p.dt);
