@@ -74,6 +74,9 @@ pub struct Controller {
     v_ref: Option<f64>,
     /// The motor driver's last output seen: (tick, state).
     driver: Option<(u64, DriverState)>,
+    /// The tick of the last sensor sample whose amplifiers overrode the commands (their
+    /// watchdog braked): the driver's commands did not act then.
+    overridden: Option<u64>,
     deadline: u64,
     /// The rover's geometry, for the kinematic modes' rolling rates.
     model: RoverModel,
@@ -135,6 +138,7 @@ impl Controller {
             accel: finite_or(c.accel_mps2, 0.0).max(0.0),
             v_ref: None,
             driver: None,
+            overridden: None,
             deadline: cfg.motor_driver.deadline_periods.max(1),
             model: RoverModel::new(&cfg.rover, &cfg.model),
             joints: JointRates::new(finite_or(c.kinematic_rate_filter_s, 0.0), nominal_dt),
@@ -162,10 +166,17 @@ impl Controller {
         self.driver = Some((m.header.tick, m.state));
     }
 
-    /// Whether the driver follows the commands at `tick` (see [`Controller::observe_driver`]).
+    /// Whether the driver follows the commands at `tick` (see [`Controller::observe_driver`]),
+    /// and the amplifiers the driver: not while they report their watchdog's brake, nor for
+    /// the deadline after it.
     fn driver_follows(&self, tick: u64) -> bool {
-        self.driver
-            .is_none_or(|(t, s)| s == DriverState::Armed && is_fresh(t, tick, self.deadline + 1))
+        let overridden = self
+            .overridden
+            .is_some_and(|t| is_fresh(t, tick, self.deadline + 1));
+        !overridden
+            && self.driver.is_none_or(|(t, s)| {
+                s == DriverState::Armed && is_fresh(t, tick, self.deadline + 1)
+            })
     }
 
     /// The speed set-point of this tick (m/s): `speed_mps`, reached from the measured speed
@@ -225,6 +236,9 @@ impl Controller {
     /// mode also takes its accelerometer (the speed estimate) and integrates its gyro (the
     /// heading).
     pub fn observe_sensors(&mut self, s: &shm_types::Sensors) {
+        if s.amplifier_override != 0 {
+            self.overridden = Some(s.header.tick);
+        }
         self.set_wheel_rates(
             s.header.tick,
             s.header.origin_ns,
@@ -414,7 +428,12 @@ impl Controller {
         let (lo, hi) = (-self.torque_max - mean_mo, self.torque_max - mean_mo);
         let vd = self.reference(Some(state.speed_mps), dt);
         out.speed_error_mps = vd - state.speed_mps;
-        let mc = self.velocity.update(vd, Some(state.speed_mps), dt, lo, hi);
+        // While the set-point ramps the integral holds: what it would gather is the ramp's
+        // tracking lag, which the rover overshoots by once the ramp ends.
+        let pid_dt = if vd == self.vd { dt } else { 0.0 };
+        let mc = self
+            .velocity
+            .update(vd, Some(state.speed_mps), pid_dt, lo, hi);
         let mw = if airborne == (1 << WHEELS) - 1 {
             [0.0; WHEELS]
         } else {
@@ -785,6 +804,61 @@ mod tests {
         assert!(
             ctl.velocity_pid().integral() - frozen < 0.1 * (frozen - armed),
             "a driver silent past its deadline is not followed"
+        );
+    }
+
+    #[test]
+    fn amplifiers_that_brake_on_their_watchdog_wind_up_no_integrator() {
+        let mut c = cfg(ControllerMode::Torque);
+        c.controller.accel_mps2 = 0.0;
+        let mut ctl = Controller::new(&c);
+        let mut out = WheelCmd::default();
+        let t = |k| torques(k, [0.0; WHEELS], [10.0; WHEELS]);
+        let sensors = |tick, overridden| shm_types::Sensors {
+            header: Header {
+                tick,
+                ..Header::default()
+            },
+            valid: sensor_valid::ALL,
+            amplifier_override: u32::from(overridden),
+            ..shm_types::Sensors::default()
+        };
+        ctl.observe_sensors(&sensors(1, false));
+        ctl.update(&state(1, 0.05), Some(&t(1)), 1, 0.01, &mut out);
+        let before = ctl.velocity_pid().integral();
+        assert!(before > 0.0);
+        // The amplifiers report their watchdog's brake: the commands did not act.
+        for k in 2..20 {
+            ctl.observe_sensors(&sensors(k, k < 10));
+            ctl.update(&state(k, 0.0), Some(&t(k)), k, 0.01, &mut out);
+            if k < 10 + c.motor_driver.deadline_periods {
+                assert_eq!(ctl.velocity_pid().integral(), before, "tick {k}");
+            }
+        }
+        assert!(
+            ctl.velocity_pid().integral() > before,
+            "integrates once they follow"
+        );
+    }
+
+    #[test]
+    fn the_integral_holds_while_the_set_point_ramps() {
+        let c = cfg(ControllerMode::Torque);
+        let mut ctl = Controller::new(&c);
+        let mut out = WheelCmd::default();
+        let t = |k| torques(k, [0.0; WHEELS], [10.0; WHEELS]);
+        // 0.1 m/s at 0.5 m/s²: 20 ticks of ramp, driven by the proportional term alone.
+        for k in 0..19 {
+            ctl.update(&state(k, 0.0), Some(&t(k)), k, 0.01, &mut out);
+            assert_eq!(ctl.velocity_pid().integral(), 0.0, "tick {k}");
+            assert!(out.mc_nm > 0.0);
+        }
+        for k in 19..25 {
+            ctl.update(&state(k, 0.0), Some(&t(k)), k, 0.01, &mut out);
+        }
+        assert!(
+            ctl.velocity_pid().integral() > 0.0,
+            "integrates at the set speed"
         );
     }
 
