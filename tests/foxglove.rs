@@ -184,12 +184,15 @@ fn a_killed_controller_shows_up_in_the_traces_log_as_an_exit_and_a_restart() {
         "an exit that is restarted is a warning"
     );
     assert!(restarted.log_time_ns >= exited.log_time_ns);
-    // On the run's timeline: after the kill at tick ≥ 200 (2 s), before the end.
+    // On the run's timeline: at the kill at tick ≥ 200 (2 s), before the end. The launcher
+    // stamps an entry with the newest tick it has seen, which in lockstep trails the simulator
+    // by the ticks of its 10 ms look (two or three at twenty times real time): ten ticks of
+    // slack.
     let truth = trace.messages(shm_types::SIM_TRUTH.name);
     let t0 = truth.first().unwrap().log_time_ns;
     let at_s = (exited.log_time_ns - t0) as f64 * 1e-9;
     assert!(
-        at_s >= 1.99,
+        at_s >= 1.9,
         "the exit is logged at {at_s} s, before the kill"
     );
     assert!(exited.log_time_ns <= truth.last().unwrap().log_time_ns);
