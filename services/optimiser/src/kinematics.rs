@@ -179,12 +179,14 @@ impl RoverModel {
                 (angles[j] <= lo + STOP_TOLERANCE_RAD && rate < 0.0)
                     || (angles[j] >= hi - STOP_TOLERANCE_RAD && rate > 0.0)
             };
-            let newly: Vec<usize> = (0..3).filter(|&j| !locked[j] && into_stop(j)).collect();
-            if newly.is_empty() {
+            let newly = (0..3)
+                .filter(|&j| !locked[j] && into_stop(j))
+                .fold(0, |m, j| m | 1 << j);
+            if newly == 0 {
                 break x;
             }
-            for j in newly {
-                locked[j] = true;
+            for (j, l) in locked.iter_mut().enumerate() {
+                *l |= newly & (1 << j) != 0;
             }
         };
         let (vz, wx, wy) = (x[0], x[1], x[2]);
