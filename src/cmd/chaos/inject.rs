@@ -415,7 +415,10 @@ impl Squeeze {
         let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
             return Self { threads };
         };
-        let last = std::thread::available_parallelism().map_or(1, |n| n.get()) - 1;
+        // The injector's last allowed core (a cpuset need not start at 0 or be contiguous).
+        let Some(&last) = rover_runtime::allowed_cpus().last() else {
+            return Self { threads };
+        };
         // SAFETY: geteuid has no preconditions.
         let may_renice = unsafe { libc::geteuid() } == 0;
         for tid in tasks
@@ -436,7 +439,7 @@ impl Squeeze {
                     continue;
                 }
                 let mut one: libc::cpu_set_t = std::mem::zeroed();
-                libc::CPU_SET(last, &mut one);
+                libc::CPU_SET(last as usize, &mut one);
                 if may_renice {
                     libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, 19);
                 }
