@@ -17,6 +17,35 @@ struct Campaign {
     dir: PathBuf,
 }
 
+impl Campaign {
+    /// A fresh directory `rover-<tag>-<pid>` in the temp directory.
+    fn new(tag: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("rover-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Self { dir }
+    }
+
+    /// `rover chaos launch.toml ARGS` into this directory: its summary JSON once it succeeded.
+    fn run(&self, args: &[&str]) -> serde_json::Value {
+        let json = self.dir.join("chaos.json");
+        let out = common::rover()
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .args(["chaos", "launch.toml"])
+            .args(args)
+            .arg("--out")
+            .arg(self.dir.join("runs"))
+            .arg("--summary-json")
+            .arg(&json)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{text}\n{err}");
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
+    }
+}
+
 impl Drop for Campaign {
     fn drop(&mut self) {
         for pid in rover_runtime::processes_naming(&self.dir) {
@@ -32,36 +61,19 @@ impl Drop for Campaign {
 #[test]
 fn a_short_campaign_kills_and_stops_every_process_in_both_modes_without_a_violation() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let c = Campaign {
-        dir: std::env::temp_dir().join(format!("rover-chaos-{}", std::process::id())),
-    };
-    let _ = std::fs::remove_dir_all(&c.dir);
-    std::fs::create_dir_all(&c.dir).unwrap();
-    let json = c.dir.join("chaos.json");
-    let out = common::rover()
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args([
-            "chaos",
-            "launch.toml",
-            "--runs",
-            "2",
-            "--faults",
-            "36",
-            "--seed",
-            "1",
-        ])
-        .args(["--stop-s", "2", "--kinds", "kill,stop,pair"])
-        .arg("--out")
-        .arg(c.dir.join("runs"))
-        .arg("--summary-json")
-        .arg(&json)
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{text}\n{err}");
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let c = Campaign::new("chaos");
+    let s = c.run(&[
+        "--runs",
+        "2",
+        "--faults",
+        "36",
+        "--seed",
+        "1",
+        "--stop-s",
+        "2",
+        "--kinds",
+        "kill,stop,pair",
+    ]);
     assert_eq!(s["violations"], serde_json::json!([]), "{s}");
     assert_eq!(s["faults"], 36);
     assert_eq!(s["runs"], 2);
@@ -110,36 +122,10 @@ fn a_short_campaign_kills_and_stops_every_process_in_both_modes_without_a_violat
 #[test]
 fn a_busy_machine_slows_every_process_in_lockstep_and_restarts_none() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let c = Campaign {
-        dir: std::env::temp_dir().join(format!("rover-chaos-load-{}", std::process::id())),
-    };
-    let _ = std::fs::remove_dir_all(&c.dir);
-    std::fs::create_dir_all(&c.dir).unwrap();
-    let json = c.dir.join("chaos.json");
-    let out = common::rover()
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args([
-            "chaos",
-            "launch.toml",
-            "--runs",
-            "1",
-            "--faults",
-            "6",
-            "--seed",
-            "2",
-        ])
-        .args(["--mode", "lockstep", "--kinds", "load"])
-        .arg("--out")
-        .arg(c.dir.join("runs"))
-        .arg("--summary-json")
-        .arg(&json)
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{text}\n{err}");
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let c = Campaign::new("chaos-load");
+    let s = c.run(&[
+        "--runs", "1", "--faults", "6", "--seed", "2", "--mode", "lockstep", "--kinds", "load",
+    ]);
     // Slowed, not hung: no restart (the `restart` invariant), nothing lost, every invariant.
     assert_eq!(s["violations"], serde_json::json!([]), "{s}");
     assert_eq!(s["restarts"], 0, "{s}");
