@@ -503,6 +503,7 @@ impl Controller {
             map,
             applied: self.prev,
             reference,
+            ramping: reference != self.vd,
             dt,
             mc_limits: (-self.torque_max - mean_mo, self.torque_max - mean_mo),
         };

@@ -363,6 +363,20 @@ fn a_wheel_spinning_in_the_air_is_braked_to_its_rolling_rate() {
         "{}",
         a.torque_nm[0]
     );
+    // The slip damping alone brakes it too: the spin limit's ablation keeps the air brake.
+    c.controller.traction_spin_limit = false;
+    c.controller.traction_slip_damping = true;
+    let mut damped = Controller::new(&c);
+    for k in 0..50 {
+        air.header.tick = k;
+        damped.observe_sensors(&sensors(k, rates, 0.0));
+        damped.update(&air, Some(&torques(k, t.0, t.1, t.2)), k, 0.01, &mut a);
+    }
+    assert!(
+        a.torque_nm[0] < -0.5 * most && a.torque_nm[0] >= -most - 1e-12,
+        "{}",
+        a.torque_nm[0]
+    );
 }
 
 #[test]
@@ -392,4 +406,55 @@ fn slip_damping_takes_torque_from_a_wheel_turning_ahead_and_none_from_rolling_on
     assert!((d[2] + kp).abs() < 1e-9, "{d:?}");
     assert!((d[4] - 0.5 * kp).abs() < 1e-9, "{d:?}");
     assert!(d[0].abs() < 1e-12 && d[5].abs() < 1e-12, "{d:?}");
+}
+
+#[test]
+fn a_digging_rover_whose_odometry_reads_moving_is_found_stuck() {
+    let mut c = cfg(ControllerMode::Traction, false);
+    c.controller.traction_recovery = true;
+    let n = (c.controller.stuck_s / 0.01) as u64 + 2;
+    let t = (0.3, 12.0, 4.0);
+    // The state's odometry reads 0.07 m/s where the rover stands: the front wheel is blocked,
+    // the rear creeps and the bogie wheels slip at the state's speed (none spins by the
+    // detector's threshold, so the rover does not count as digging).
+    let v = 0.07;
+    let mut rates = [v / R; WHEELS];
+    rates[0] = 0.0;
+    rates[5] = 0.01 / R;
+    let mut ctl = Controller::new(&c);
+    let mut out = WheelCmd::default();
+    for k in 0..n {
+        out = tick(&mut ctl, k, v, rates, 0.0, t);
+    }
+    assert_eq!(out.recovery, 1, "stuck by the slowest wheels");
+    assert_eq!(out.recovery_phase, 1, "backing off");
+    // The same odometry with every wheel rolling at it: moving.
+    let mut ctl = Controller::new(&c);
+    for k in 0..n {
+        out = tick(&mut ctl, k, v, [v / R; WHEELS], 0.0, t);
+    }
+    assert_eq!(out.recovery, 0);
+}
+
+#[test]
+fn the_velocity_integral_holds_while_the_set_point_ramps() {
+    let mut c = cfg(ControllerMode::Traction, false);
+    c.controller.traction_slip_damping = true;
+    c.controller.accel_mps2 = 0.05;
+    let ramp_ticks = (c.controller.speed_mps / 0.05 / 0.01) as u64;
+    let mut ctl = Controller::new(&c);
+    let t = (0.3, 12.0, 4.0);
+    // The rover lags the ramp (it stands): the proportional term drives alone.
+    for k in 0..ramp_ticks - 1 {
+        let out = tick(&mut ctl, k, 0.0, [0.0; WHEELS], 0.0, t);
+        assert!(out.speed_error_mps > 0.0, "tick {k}");
+        assert_eq!(ctl.traction().velocity_pid().integral(), 0.0, "tick {k}");
+    }
+    for k in ramp_ticks..ramp_ticks + 10 {
+        tick(&mut ctl, k, 0.0, [0.0; WHEELS], 0.0, t);
+    }
+    assert!(
+        ctl.traction().velocity_pid().integral() > 0.0,
+        "integrates once ramped"
+    );
 }

@@ -11,7 +11,9 @@
 //! The slip damping (`controller.traction_slip_damping`) then pulls each wheel on the ground
 //! to its rolling rate at the body's speed (proportional, `traction_damping_kp`): a wheel
 //! that turns ahead of the body loses torque and one held back gets more, and where every wheel
-//! rolls it adds nothing.
+//! rolls it adds nothing. With the damping or the spin caps on, a wheel in the air is braked
+//! to its rolling rate on the free wheel's gain (torque mode gives it nothing: it keeps the spin
+//! it left the ground with and lands spinning).
 
 use super::friction::FrictionEstimate;
 use super::heading::HeadingHold;
@@ -154,6 +156,9 @@ pub struct TractionInput<'a> {
     pub applied: [f64; WHEELS],
     /// The ramped speed set-point before any scale (m/s).
     pub reference: f64,
+    /// Whether `reference` is still ramping to the desired speed: the velocity integral holds
+    /// (what it would gather is the ramp's tracking lag, overshot once the ramp ends).
+    pub ramping: bool,
     /// s since the last tick; 0 while the driver does not follow (nothing integrates).
     pub dt: f64,
     /// Bounds of Mc: beyond them even the average wheel saturates.
@@ -219,20 +224,26 @@ impl Traction {
         self.speed.reset();
     }
 
-    /// The body speed the loops run on (m/s): the slip-aware estimate when switched on.
-    fn body_speed(&mut self, i: &TractionInput<'_>, direction: f64) -> f64 {
+    /// The body speed (m/s) the loops run on and the slip-aware estimate the recovery judges
+    /// progress by: a digging rover whose spinning wheels carry the state's odometry reads as
+    /// moving, so progress never trusts it; the loops run on the estimate when switched on.
+    fn body_speed(&mut self, i: &TractionInput<'_>, direction: f64) -> (f64, f64) {
         let state_speed = i.state.speed_mps;
-        if !self.p.speed_estimate {
-            return state_speed;
-        }
         let wheels: [Option<f64>; WHEELS] = std::array::from_fn(|w| {
             i.rates[w]
                 .filter(|_| i.touching & (1 << w) != 0)
                 .and_then(|omega| i.map.body_speed(w, omega))
         });
         let low = low_slip_speed(&wheels, direction);
-        self.speed
-            .update(state_speed, low, i.accel, direction, i.dt)
+        let estimate = self
+            .speed
+            .update(state_speed, low, i.accel, direction, i.dt);
+        let v = if self.p.speed_estimate {
+            estimate
+        } else {
+            state_speed
+        };
+        (v, estimate)
     }
 
     /// One tick: returns the target torques (before saturation and slew) and fills the
@@ -250,7 +261,7 @@ impl Traction {
         } else {
             direction
         };
-        let v = self.body_speed(i, travel);
+        let (v, progress_v) = self.body_speed(i, travel);
         if self.p.recovery {
             let beyond = self.recovery.attempts().saturating_sub(STRICT_ATTEMPTS);
             self.spin.set_relax(1.0 + f64::from(beyond));
@@ -295,7 +306,9 @@ impl Traction {
         if self.p.recovery {
             let touching = i.touching.count_ones();
             let digging = 2 * (spin.spinning & i.touching).count_ones() > touching;
-            let r = self.recovery.update(v, i.reference * scale, dt, digging);
+            let r = self
+                .recovery
+                .update(progress_v, i.reference * scale, dt, digging);
             scale = if r > 0.0 {
                 (scale * r).max(self.p.min_scale)
             } else {
@@ -319,9 +332,9 @@ impl Traction {
         }
 
         // The integral does not wind up while the caps hold thrust back that no gripping wheel
-        // could take (as of the last tick's caps).
+        // could take (as of the last tick's caps), nor while the set-point ramps.
         let held_back = self.p.spin_limit && self.held_back && (vd - v) * travel > 0.0;
-        let pid_dt = if held_back { 0.0 } else { dt };
+        let pid_dt = if held_back || i.ramping { 0.0 } else { dt };
         let (lo, hi) = i.mc_limits;
         let mc = self.velocity.update(vd, Some(v), pid_dt, lo, hi);
         let mw = if i.touching == 0 {
@@ -371,6 +384,8 @@ impl Traction {
             (target, capped) = self.share_cut(target, i);
             let delivered: f64 = target.iter().sum::<f64>() * travel;
             self.held_back = delivered < wanted - HELD_BACK_NM;
+        }
+        if self.p.spin_limit || self.p.slip_damping {
             let most = CAP_FLOOR * self.p.torque_max;
             for w in (0..WHEELS).filter(|w| i.touching & (1 << w) == 0) {
                 if let Some(omega) = i.rates[w] {

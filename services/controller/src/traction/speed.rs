@@ -16,14 +16,15 @@ use shm_types::WHEELS;
 /// backwards): the slowest when only one or two are usable, `None` without any.
 pub fn low_slip_speed(speeds: &[Option<f64>; WHEELS], direction: f64) -> Option<f64> {
     let d = if direction < 0.0 { -1.0 } else { 1.0 };
-    let mut v: Vec<f64> = speeds
-        .iter()
-        .flatten()
-        .filter(|x| x.is_finite())
-        .map(|x| x * d)
-        .collect();
-    v.sort_by(f64::total_cmp);
-    let pick = if v.len() > 2 { 1 } else { 0 };
+    let mut v = [f64::INFINITY; WHEELS];
+    let mut n = 0;
+    for x in speeds.iter().flatten().filter(|x| x.is_finite()) {
+        v[n] = x * d;
+        n += 1;
+    }
+    let v = &mut v[..n];
+    v.sort_unstable_by(f64::total_cmp);
+    let pick = if n > 2 { 1 } else { 0 };
     v.get(pick).map(|x| x * d)
 }
 
