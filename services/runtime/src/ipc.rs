@@ -131,10 +131,15 @@ impl Runtime {
     fn open_existing<T: Payload>(
         &self,
         topic: &Topic,
-    ) -> Option<PubSubFactory<StackService, T, ()>> {
+    ) -> Result<Option<PubSubFactory<StackService, T, ()>>, String> {
+        use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError as E;
         let full = shm_types::service_name(&self.prefix, topic);
-        let name = ServiceName::new(&full).ok()?;
-        self.pubsub_builder::<T>(&name).open().ok()
+        let name = ServiceName::new(&full).map_err(|e| format!("{e:?}"))?;
+        match self.pubsub_builder::<T>(&name).open() {
+            Ok(f) => Ok(Some(f)),
+            Err(E::DoesNotExist) => Ok(None),
+            Err(e) => Err(format!("{e:?}")),
+        }
     }
 
     /// The builder of a topic's service with the settings every process uses.
@@ -287,10 +292,11 @@ impl Runtime {
         loop {
             let mut missing = Vec::new();
             for (topic, pubs, subs) in expected {
-                let (have_p, have_s) = self.counts(topic)?;
+                let ((have_p, have_s), why) = self.counts_or_why(topic)?;
                 if have_p < *pubs || have_s < *subs {
+                    let why = why.map_or_else(String::new, |w| format!(", does not open: {w}"));
                     missing.push(format!(
-                        "{} ({have_p}/{pubs} publishers, {have_s}/{subs} subscribers)",
+                        "{} ({have_p}/{pubs} publishers, {have_s}/{subs} subscribers{why})",
                         shm_types::service_name(&self.prefix, topic)
                     ));
                 }
@@ -309,6 +315,15 @@ impl Runtime {
 
     /// (publishers, subscribers) currently connected to a topic.
     pub fn counts(&self, topic: &Topic) -> Result<(usize, usize), RuntimeError> {
+        Ok(self.counts_or_why(topic)?.0)
+    }
+
+    /// (publishers, subscribers) connected to a topic, and why its service cannot be opened if
+    /// it exists but does not open (then nobody counts as connected).
+    fn counts_or_why(
+        &self,
+        topic: &Topic,
+    ) -> Result<((usize, usize), Option<String>), RuntimeError> {
         use shm_types::*;
         // Only opened, never created: a count must not make a service appear, and creating one
         // this node already holds while another process removes or recreates it trips
@@ -316,11 +331,12 @@ impl Runtime {
         macro_rules! c {
             ($t:ty) => {{
                 match self.open_existing::<$t>(topic) {
-                    Some(f) => {
+                    Ok(Some(f)) => {
                         let d = f.dynamic_config();
-                        (d.number_of_publishers(), d.number_of_subscribers())
+                        ((d.number_of_publishers(), d.number_of_subscribers()), None)
                     }
-                    None => (0, 0),
+                    Ok(None) => ((0, 0), None),
+                    Err(why) => ((0, 0), Some(why)),
                 }
             }};
         }

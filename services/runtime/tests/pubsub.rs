@@ -139,3 +139,24 @@ fn a_spinning_wait_takes_a_sample_that_arrives_while_it_spins() {
     }
     cleanup_run(&prefix);
 }
+
+/// A topic whose service exists but does not open (here: another payload type under its name)
+/// is named with the reason when the peers do not come, not counted as silently empty.
+#[test]
+fn a_service_that_does_not_open_is_named_with_why() {
+    let prefix = format!("rt_noopen_{}", std::process::id());
+    {
+        let a = Runtime::new(&prefix, "wrong").unwrap();
+        let _out = a.output::<shm_types::Sensors>(&STATE).unwrap();
+        let b = Runtime::new(&prefix, "waiter").unwrap();
+        let err = b
+            .wait_for_peers(&[(STATE, 1, 0)], Duration::from_millis(20))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("rover/state") && err.contains("does not open: IncompatibleTypes"),
+            "{err}"
+        );
+    }
+    cleanup_run(&prefix);
+}
