@@ -193,6 +193,32 @@ fn a_trace_path_naming_the_launch_file_is_refused_and_the_file_kept() {
     assert_eq!(std::fs::read_to_string(&launch).unwrap(), text);
 }
 
+/// `rover compare` names each mode's trace after `recorder.path`: a launch file of that name is
+/// refused as `rover launch` refuses it, and kept.
+#[test]
+fn a_compare_trace_naming_its_launch_file_is_refused_and_the_file_kept() {
+    let tmp = TempDir::new(&format!("edges-cmpinput-{}", std::process::id()));
+    let launch = tmp.join("mine-torque.mcap");
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/launch.toml")).unwrap();
+    std::fs::write(&launch, &text).unwrap();
+    let mut c = rover();
+    c.arg("compare")
+        .arg(&launch)
+        .args(["--modes", "torque", "--set"])
+        .arg(format!("stack.prefix=t{}_cmpinput", std::process::id()))
+        .arg("--set")
+        .arg(format!(
+            "recorder.path=\"{}\"",
+            tmp.join("mine.mcap").display()
+        ));
+    let out = run_bounded(c);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("which this run reads"), "{err}");
+    assert_eq!(std::fs::read_to_string(&launch).unwrap(), text);
+}
+
 #[test]
 fn a_recorder_killed_at_the_end_of_a_run_makes_the_exit_status_say_the_tail_is_lost() {
     let mut run = Run::new("edges_rec_end");

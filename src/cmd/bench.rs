@@ -55,7 +55,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             &Options {
                 run_dir: None,
                 quiet: true,
-                inputs: Vec::new(),
+                inputs: args.launch.path().into_iter().collect(),
             },
         )?;
         if !stack.finished() {

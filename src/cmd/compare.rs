@@ -109,8 +109,14 @@ pub fn mode_config(base: &LaunchConfig, mode: ControllerMode) -> LaunchConfig {
     cfg
 }
 
-/// Runs every mode (at most `jobs` at once) and compares them, in the order given.
-pub fn compare(base: &LaunchConfig, modes: &[ControllerMode], jobs: usize) -> Result<Comparison> {
+/// Runs every mode (at most `jobs` at once) and compares them, in the order given; `inputs`
+/// are the files the runs read (the launch file), which no trace may overwrite.
+pub fn compare(
+    base: &LaunchConfig,
+    modes: &[ControllerMode],
+    jobs: usize,
+    inputs: &[PathBuf],
+) -> Result<Comparison> {
     for (i, m) in modes.iter().enumerate() {
         if modes[..i].contains(m) {
             bail!("mode `{}` is listed twice", m.as_str());
@@ -124,6 +130,7 @@ pub fn compare(base: &LaunchConfig, modes: &[ControllerMode], jobs: usize) -> Re
                 .iter()
                 .map(|&i| {
                     let cfg = &configs[i];
+                    let inputs = inputs.to_vec();
                     (
                         i,
                         s.spawn(move || {
@@ -132,7 +139,7 @@ pub fn compare(base: &LaunchConfig, modes: &[ControllerMode], jobs: usize) -> Re
                                 &Options {
                                     run_dir: None,
                                     quiet: true,
-                                    inputs: Vec::new(),
+                                    inputs,
                                 },
                             )
                         }),
@@ -368,7 +375,8 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         .iter()
         .map(|&m| std::path::Path::new(&mode_config(&base, m).recorder.path).exists())
         .collect();
-    let c = compare(&base, &modes, jobs)?;
+    let inputs: Vec<PathBuf> = args.launch.path().into_iter().collect();
+    let c = compare(&base, &modes, jobs, &inputs)?;
     crate::cmd::output::print(&render(&c))?;
     crate::cmd::output::print(&traces(&c, &replaces))?;
     if let Some(p) = &args.summary_json {

@@ -186,7 +186,7 @@ fn run_one(
         &Options {
             run_dir: None,
             quiet: true,
-            inputs: Vec::new(),
+            inputs: base.path().into_iter().collect(),
         },
     )?;
     if summary.outcome == Outcome::Interrupted {
