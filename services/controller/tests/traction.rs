@@ -458,3 +458,42 @@ fn the_velocity_integral_holds_while_the_set_point_ramps() {
         "integrates once ramped"
     );
 }
+
+#[test]
+fn the_retry_after_one_on_the_rates_runs_the_papers_command_alone() {
+    let mut c = cfg(ControllerMode::Traction, true);
+    c.controller.traction_speed_estimate = false;
+    c.controller.traction_slowdown = false;
+    let mut ctl = Controller::new(&c);
+    let t = (0.3, 12.0, 4.0);
+    // Never moving, every wheel spinning at twice its set-point (forwards or backing off) and
+    // the rover turning: the caps, the damping and the heading hold all have something to do.
+    let mut rates = [0.2 / R; WHEELS];
+    let mut seen = Vec::new();
+    for k in 0..6000 {
+        let out = tick(&mut ctl, k, 0.0, rates, 0.05, t);
+        rates = out.wheel_setpoint_rad_s.map(|w| 2.0 * w);
+        let key = (out.recovery, out.recovery_phase);
+        if seen.last() != Some(&key) {
+            seen.push(key);
+        }
+        match key {
+            // The first retry: the torque split under the parts.
+            (1, 2) => assert!(out.heading_correction_nm != 0.0, "tick {k}"),
+            // The second: on the rates.
+            (2, 2) | (2, 3) => assert_eq!(out.recovery_phase, 3, "tick {k}"),
+            // The third: the paper's command, no part on top of it.
+            (3, 2) => {
+                assert_eq!(out.heading_correction_nm, 0.0, "tick {k}");
+                assert_eq!(out.spin_flags >> 16, 0, "no wheel capped, tick {k}");
+                // Torque mode's command: Mo plus the equal share of Mc (equal normals).
+                let paper = t.0 + out.mc_nm;
+                for m in out.torque_nm {
+                    assert!((m - paper).abs() < 1e-9, "tick {k}: {m} against {paper}");
+                }
+            }
+            _ => {}
+        }
+    }
+    assert!(seen.contains(&(3, 2)), "a third retry: {seen:?}");
+}
