@@ -609,9 +609,8 @@ pub struct Controller {
     pub traction_heading_hold: bool,
     /// Traction: without progress for `stuck_s` the rover backs off and retries slower.
     pub traction_recovery: bool,
-    /// Traction: the second retry at one point and each second after it drive each wheel to its
-    /// rolling rate (the kinematic gains) until past it, so every wheel pushes up to what its
-    /// ground holds; the retries between them run on the torque split.
+    /// Traction: from the second retry at one point until past it, each wheel is driven to its
+    /// rolling rate (the kinematic gains), so every wheel pushes up to what its ground holds.
     pub traction_rate_retry: bool,
     /// Traction: each wheel on the ground is pulled to its rolling rate at the body's speed
     /// (proportional, `traction_damping_kp`), so a wheel turning ahead of the body loses torque.

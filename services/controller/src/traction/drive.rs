@@ -40,12 +40,9 @@ pub const SLIP_FLOOR_MPS: f64 = 0.05;
 /// rover the limit keeps from climbing is in the end let to push as torque mode does.
 pub const STRICT_ATTEMPTS: u32 = 2;
 
-/// Recovery attempts at one stuck point on the torque split; the further retries alternate
-/// between the wheel-rate loops (`controller.traction_rate_retry`: the next one, and each second
-/// after it) and the torque split under the relaxed spin limit, each with the driving after it
-/// until the obstacle is cleared ([`super::recovery::CLEAR_M`]) or the rover sticks again: where
-/// one way up fails the other is tried (on a steep 2D climb at µ 0.4 the optimiser's split gets
-/// up where rolling rates do not; on a 3D step it is often the other way round).
+/// Recovery attempts at one stuck point on the torque split; each further retry, and the
+/// driving after it until the obstacle is cleared ([`super::recovery::CLEAR_M`]), runs on the
+/// wheel-rate loops (`controller.traction_rate_retry`).
 pub const RATE_ATTEMPTS: u32 = 1;
 
 /// `WheelCmd::recovery_phase` of a retry on the wheel-rate loops (after the phases of
@@ -322,16 +319,10 @@ impl Traction {
         let on_rates = self.p.recovery
             && self.p.rate_retry
             && self.recovery.phase() != RecoveryPhase::BackingOff
-            && self.recovery.attempts() > RATE_ATTEMPTS
-            && (self.recovery.attempts() - RATE_ATTEMPTS) % 2 == 1;
+            && self.recovery.attempts() > RATE_ATTEMPTS;
         if on_rates {
             return self.rate_retry(i, v, spin, mu_hat, scale, out);
         }
-        // A retry on the torque split after one on the rates: the paper's command alone (no
-        // caps, no damping, no heading correction). At a climb that needs all the friction
-        // there is, the optimal split is the only one that holds, and every correction on top
-        // of it pushes a wheel past its limit.
-        let plain = self.p.recovery && self.recovery.attempts() > RATE_ATTEMPTS;
         if std::mem::take(&mut self.on_rates) {
             // Back from the rate loops: the velocity loop starts from the mean they applied.
             let mean = |t: &[f64; WHEELS]| t.iter().sum::<f64>() / WHEELS as f64;
@@ -342,7 +333,7 @@ impl Traction {
 
         // The integral does not wind up while the caps hold thrust back that no gripping wheel
         // could take (as of the last tick's caps), nor while the set-point ramps.
-        let held_back = self.p.spin_limit && !plain && self.held_back && (vd - v) * travel > 0.0;
+        let held_back = self.p.spin_limit && self.held_back && (vd - v) * travel > 0.0;
         let pid_dt = if held_back || i.ramping { 0.0 } else { dt };
         let (lo, hi) = i.mc_limits;
         let mc = self.velocity.update(vd, Some(v), pid_dt, lo, hi);
@@ -352,7 +343,7 @@ impl Traction {
             distribute(mc, &i.normals)
         };
 
-        let heading = if self.p.heading_hold && !plain {
+        let heading = if self.p.heading_hold {
             self.heading.correction()
         } else {
             0.0
@@ -370,7 +361,7 @@ impl Traction {
                 correction[w.index()] += side;
             }
         }
-        if self.p.slip_damping && !plain {
+        if self.p.slip_damping {
             // A wheel turning ahead of the body loses torque, one held back gets more.
             let kp = self.p.damping_kp;
             let rolling = i.map.rates(v);
@@ -388,7 +379,7 @@ impl Traction {
         }
 
         let mut capped = 0;
-        if self.p.spin_limit && !plain {
+        if self.p.spin_limit {
             let wanted: f64 = target.iter().sum::<f64>() * travel;
             (target, capped) = self.share_cut(target, i);
             let delivered: f64 = target.iter().sum::<f64>() * travel;
