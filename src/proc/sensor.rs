@@ -55,10 +55,7 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         // Rates over the hardware's own time base: the periods between its samples, not the
         // time between two of our reads (a lagging device, or this process starved, would
         // otherwise scale every wheel rate).
-        let periods = match last_raw {
-            Some(t) if raw.header.tick > t => raw.header.tick - t,
-            _ => 1,
-        };
+        let periods = sensor::hw_periods(last_raw, raw.header.tick);
         last_raw = Some(raw.header.tick);
         conv.convert(&raw, periods as f64 * dt, &mut sample);
         if origin.saturating_sub(raw.header.stamp_ns) > 3 * ctx.period().as_nanos() as u64 {

@@ -83,9 +83,11 @@ impl SensorConverter {
     }
 
     /// Converts one raw sample. `dt` is the time (s) since the previous call (for lockstep: ticks
-    /// elapsed × control period). The same raw sample may be given again (real time, hardware
-    /// slower than the metronome): it measures no wheel rate (encoder bits cleared, rates held),
-    /// but its time counts towards the next rate.
+    /// elapsed × control period; in real time the hardware's periods, [`crate::hw_periods`]).
+    /// The same raw sample may be given again (real time, hardware slower than the metronome):
+    /// it measures no wheel rate (encoder bits cleared, rates held), and its `dt` counts towards
+    /// the next rate (on the hardware's time base it is 0: the next sample's periods span the
+    /// gap).
     ///
     /// Writes every field of `out`: the header's tick, stamp and incarnation are copied from
     /// `raw` and `origin_ns` is the raw sample's origin (or its stamp when it has none); the
