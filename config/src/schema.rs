@@ -605,7 +605,8 @@ pub struct Controller {
     pub traction_mu_estimate: bool,
     /// Traction: the speed set-point drops while the optimiser needs more friction than µ̂.
     pub traction_slowdown: bool,
-    /// Traction: left and right torques differ to hold the heading from the gyro's yaw rate.
+    /// Traction: left and right torques differ to hold the heading from the gyro's yaw rate
+    /// (on a retry on the wheel-rate loops, their rates).
     pub traction_heading_hold: bool,
     /// Traction: without progress for `stuck_s` the rover backs off and retries slower.
     pub traction_recovery: bool,

@@ -458,3 +458,41 @@ fn the_velocity_integral_holds_while_the_set_point_ramps() {
         "integrates once ramped"
     );
 }
+
+#[test]
+fn the_heading_hold_steers_a_retry_on_the_rates_by_the_sides_rates() {
+    let mut c = cfg(ControllerMode::Traction, false);
+    c.controller.traction_recovery = true;
+    c.controller.traction_rate_retry = true;
+    c.controller.traction_heading_hold = true;
+    let kp = c.controller.kinematic_kp;
+    let mut ctl = Controller::new(&c);
+    let t = (0.3, 12.0, 4.0);
+    let mut on_rates = 0;
+    // Never moving and turning: the heading error grows while the recovery reaches the rates.
+    for k in 0..3000 {
+        let out = tick(&mut ctl, k, 0.0, [0.0; WHEELS], 0.02, t);
+        if out.recovery_phase != 3 {
+            continue;
+        }
+        on_rates += 1;
+        let h = out.heading_correction_nm;
+        assert!(h != 0.0, "tick {k}");
+        let sp = out.wheel_setpoint_rad_s;
+        // Left (1, 2) slower and right (3, 4) faster by h/kp each, front and rear as rolling.
+        for (l, r) in [(1, 3), (2, 4)] {
+            assert!(
+                (sp[r] - sp[l] - 2.0 * h / kp).abs() < 1e-9,
+                "tick {k}: {sp:?}"
+            );
+        }
+        assert!(
+            (sp[0] - 0.5 * (sp[1] + sp[3])).abs() < 1e-9,
+            "tick {k}: {sp:?}"
+        );
+    }
+    assert!(
+        on_rates > 100,
+        "the retry ran on the rates for {on_rates} ticks"
+    );
+}

@@ -425,10 +425,26 @@ impl Traction {
         scale: f64,
         out: &mut WheelCmd,
     ) -> [f64; WHEELS] {
-        let setpoint = i.map.rates(i.reference);
+        let mut setpoint = i.map.rates(i.reference);
+        // The heading hold as a rate difference between the sides: the torque difference it
+        // asks for is what the rate loops' proportional term gives for it, and their
+        // integrals then hold it (a torque added to their output they would cancel).
+        let heading = if self.p.heading_hold {
+            self.heading.correction()
+        } else {
+            0.0
+        };
+        let kp = self.p.rate_gains.0;
+        let offset = if kp > 0.0 { heading / kp } else { 0.0 };
+        for w in Wheel::ALL {
+            match w.bogie_side() {
+                Some(0) => setpoint[w.index()] -= offset,
+                Some(_) => setpoint[w.index()] += offset,
+                None => {}
+            }
+        }
         if !std::mem::replace(&mut self.on_rates, true) {
             // Bumpless: each loop's first output is the torque its wheel has.
-            let kp = self.p.rate_gains.0;
             for (w, pid) in self.wheels.iter_mut().enumerate() {
                 let error = i.rates[w].map_or(0.0, |omega| setpoint[w] - omega);
                 pid.reset();
@@ -452,7 +468,7 @@ impl Traction {
         out.spin_flags = spin.spinning | spin.stalled << STALL_SHIFT;
         out.mu_hat = mu_hat;
         out.setpoint_scale = scale;
-        out.heading_correction_nm = 0.0;
+        out.heading_correction_nm = heading;
         out.recovery = self.recovery.count();
         out.recovery_phase = RATE_RETRY_PHASE;
         target
