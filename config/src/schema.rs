@@ -564,6 +564,9 @@ pub struct Controller {
     /// The speed set-point ramps from the measured speed to `speed_mps` at this acceleration
     /// whenever driving starts or resumes after a hold (m/s², 0 to 10; 0: a step).
     pub accel_mps2: f64,
+    /// Torque and traction modes: the speed set-point's scale while the optimiser's torques are
+    /// stale (degraded mode, on the held Mo): a rover driving on an estimate slows down (0 to 1).
+    pub degraded_speed_scale: f64,
     /// Optimiser output older than this many ticks (1 to 1000) is stale: fall back to equal
     /// distribution.
     pub stale_ticks: u64,
@@ -652,6 +655,7 @@ impl Default for Controller {
             wheel_kd: 0.0,
             slew_nm_per_s: 40.0,
             accel_mps2: 0.5,
+            degraded_speed_scale: 0.5,
             stale_ticks: 2,
             sync_threshold_sigma: 3.0,
             sync_min_dev_mps: 0.02,
@@ -1244,6 +1248,12 @@ impl LaunchConfig {
         }
         range("controller.slew_nm_per_s", c.slew_nm_per_s, 0.1, 1.0e5)?;
         range("controller.accel_mps2", c.accel_mps2, 0.0, 10.0)?;
+        range(
+            "controller.degraded_speed_scale",
+            c.degraded_speed_scale,
+            0.0,
+            1.0,
+        )?;
         int_range("controller.stale_ticks", c.stale_ticks, 1, 1000)?;
         range(
             "controller.sync_threshold_sigma",

@@ -69,6 +69,10 @@ pub struct Controller {
     rates: Option<WheelRates>,
     prev: [f64; WHEELS],
     accel: f64,
+    /// `controller.degraded_speed_scale`.
+    degraded_scale: f64,
+    /// The speed the set-point ramps to this tick: `vd`, scaled while degraded.
+    goal: f64,
     /// The ramped speed set-point; `None` while holding (it starts again from the measured
     /// speed).
     v_ref: Option<f64>,
@@ -136,6 +140,8 @@ impl Controller {
             rates: None,
             prev: [0.0; WHEELS],
             accel: finite_or(c.accel_mps2, 0.0).max(0.0),
+            degraded_scale: finite_or(c.degraded_speed_scale, 1.0).clamp(0.0, 1.0),
+            goal: finite_or(c.speed_mps, 0.0),
             v_ref: None,
             driver: None,
             overridden: None,
@@ -179,6 +185,17 @@ impl Controller {
             })
     }
 
+    /// The speed the set-point ramps to: `speed_mps`, or its `degraded_speed_scale` while the
+    /// optimiser's torques are not usable (the held Mo is an estimate: over a crest or into a
+    /// dip it is off by more than the velocity loop takes back at full speed).
+    fn degraded_goal(&self, usable: bool) -> f64 {
+        if usable {
+            self.vd
+        } else {
+            self.vd * self.degraded_scale
+        }
+    }
+
     /// The speed set-point of this tick (m/s): `speed_mps`, reached from the measured speed
     /// (m/s, `None`: unknown, taken as 0) at `accel_mps2` when driving starts or resumes, so a
     /// stopped rover does not meet the full speed error at once. `dt` = 0 (the driver does not
@@ -193,9 +210,9 @@ impl Controller {
         });
         let v = if self.accel > 0.0 || dt == 0.0 {
             let step = self.accel * dt;
-            v + (self.vd - v).clamp(-step, step)
+            v + (self.goal - v).clamp(-step, step)
         } else {
-            self.vd
+            self.goal
         };
         self.v_ref = Some(v);
         v
@@ -422,6 +439,7 @@ impl Controller {
         }
         self.velocity.shift_integral(bump);
         out.status = normal_or_degraded(usable);
+        self.goal = self.degraded_goal(usable.is_some());
         // The mean wheel command is mean(Mo) + Mc (the shares of eq. 7 average to 1): beyond
         // these limits even the average wheel would be saturated.
         let mean_mo = mo.iter().sum::<f64>() / WHEELS as f64;
@@ -430,7 +448,7 @@ impl Controller {
         out.speed_error_mps = vd - state.speed_mps;
         // While the set-point ramps the integral holds: what it would gather is the ramp's
         // tracking lag, which the rover overshoots by once the ramp ends.
-        let pid_dt = if vd == self.vd { dt } else { 0.0 };
+        let pid_dt = if vd == self.goal { dt } else { 0.0 };
         let mc = self
             .velocity
             .update(vd, Some(state.speed_mps), pid_dt, lo, hi);
@@ -472,6 +490,7 @@ impl Controller {
         self.traction.shift_integral(bump);
         self.attitude = (state.roll_rad, state.pitch_rad);
         out.status = normal_or_degraded(usable);
+        self.goal = self.degraded_goal(usable.is_some());
         let touching = !airborne & ((1 << WHEELS) - 1);
         let rates = self
             .rates
@@ -503,7 +522,7 @@ impl Controller {
             map,
             applied: self.prev,
             reference,
-            ramping: reference != self.vd,
+            ramping: reference != self.goal,
             dt,
             mc_limits: (-self.torque_max - mean_mo, self.torque_max - mean_mo),
         };
@@ -925,10 +944,57 @@ mod tests {
     }
 
     #[test]
+    fn a_degraded_rover_slows_to_its_scale_and_ramps_back() {
+        for mode in [ControllerMode::Torque, ControllerMode::Traction] {
+            let mut c = cfg(mode);
+            c.controller.accel_mps2 = 0.5;
+            let scale = c.controller.degraded_speed_scale;
+            assert!(scale < 1.0);
+            let vd = c.controller.speed_mps;
+            let mo = [0.3; WHEELS];
+            let normals = [10.0; WHEELS];
+            let mut ctl = Controller::new(&c);
+            let mut out = WheelCmd::default();
+            let mut k = 0;
+            let mut run = |ctl: &mut Controller, n: u64, t: bool, out: &mut WheelCmd| {
+                let mut refs = Vec::new();
+                for _ in 0..n {
+                    k += 1;
+                    let tq = torques(k, mo, normals);
+                    ctl.update(&state(k, vd), t.then_some(&tq), k, 0.01, out);
+                    refs.push(vd + out.speed_error_mps);
+                }
+                refs
+            };
+            run(&mut ctl, 50, true, &mut out);
+            assert_eq!(out.speed_error_mps, 0.0, "{mode:?} at speed");
+            // The optimiser goes silent: the set-point ramps down at accel_mps2 to scale·Vd.
+            let down = run(&mut ctl, 50, false, &mut out);
+            assert_eq!(out.status, CommandStatus::Degraded);
+            assert!((down[0] - (vd - 0.005)).abs() < 1e-12, "{mode:?}: {down:?}");
+            assert!((down[49] - scale * vd).abs() < 1e-12, "{mode:?}: {down:?}");
+            // It returns: back up to Vd at the same rate, the velocity integral held meanwhile.
+            let before = ctl.velocity_pid().integral();
+            let up = run(&mut ctl, 5, true, &mut out);
+            assert!(
+                (up[0] - (scale * vd + 0.005)).abs() < 1e-12,
+                "{mode:?}: {up:?}"
+            );
+            if mode == ControllerMode::Torque {
+                assert_eq!(ctl.velocity_pid().integral(), before, "held while ramping");
+            }
+            let up = run(&mut ctl, 20, true, &mut out);
+            assert_eq!(up[19], vd, "{mode:?}");
+        }
+    }
+
+    #[test]
     fn degraded_mode_holds_the_last_mo_on_a_slope_and_returns_bumplessly() {
         for mode in [ControllerMode::Torque, ControllerMode::Traction] {
             let mut c = cfg(mode);
             c.controller.slew_nm_per_s = 1e9;
+            // The held Mo alone (the degraded slow-down has its own test).
+            c.controller.degraded_speed_scale = 1.0;
             let model = RoverModel::new(&c.rover, &c.model);
             let per_g = model.mass() * model.radius() / WHEELS as f64;
             let (p0, p1) = (10f64.to_radians(), 15f64.to_radians());
@@ -1017,6 +1083,7 @@ mod tests {
     #[test]
     fn stale_or_unusable_optimiser_degrades_to_equal_distribution() {
         let mut c = cfg(ControllerMode::Torque);
+        c.controller.degraded_speed_scale = 1.0;
         c.controller.slew_nm_per_s = 1e9;
         let stale = c.controller.stale_ticks;
         let mo = [0.3; WHEELS];

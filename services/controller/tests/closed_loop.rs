@@ -155,13 +155,19 @@ fn every_mode_holds_the_desired_speed() {
         (ControllerMode::Traction, true),
     ] {
         let (speeds, hw, statuses) = run(mode, opt, 1000, None);
+        // Without the optimiser the torque mode is degraded: it drives at its scale of Vd.
+        let want = if opt || mode != ControllerMode::Torque {
+            0.1
+        } else {
+            0.1 * LaunchConfig::default().controller.degraded_speed_scale
+        };
         let mean = steady_mean(&speeds);
         assert!(
-            (mean - 0.1).abs() < 0.005,
-            "{mode:?} opt={opt}: mean {mean}"
+            (mean - want).abs() < 0.005,
+            "{mode:?} opt={opt}: mean {mean} against {want}"
         );
         let tail = &speeds[speeds.len() / 2..];
-        let worst = tail.iter().map(|v| (v - 0.1).abs()).fold(0.0, f64::max);
+        let worst = tail.iter().map(|v| (v - want).abs()).fold(0.0, f64::max);
         assert!(worst < 0.01, "{mode:?} opt={opt}: worst {worst}");
         assert_eq!(hw.state, DriverState::Armed);
         let expect = if opt || !matches!(mode, ControllerMode::Torque | ControllerMode::Traction) {
