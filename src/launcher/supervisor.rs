@@ -308,7 +308,7 @@ impl Supervisor {
                 } else {
                     silent
                 };
-                if own > limit {
+                if own > limit && !super::starvation::in_kernel_wait(child.id()) {
                     // SAFETY: signalling a process group this launcher created.
                     unsafe { libc::kill(-(child.id() as i32), libc::SIGKILL) };
                     p.hung = Some(silent);
