@@ -337,6 +337,11 @@ impl Controller {
         if out.status == CommandStatus::Hold {
             self.prev = [0.0; WHEELS];
             self.v_ref = None;
+            // A hold ends a degraded spell's continuity: the rover was braked, and the command
+            // that resumes starts from the loop's own integral, not from the held Mo's mean
+            // (that bump, taken over after the hold, drove a restart to 1.6 Vd in real-time
+            // chaos on type 1).
+            self.degraded_mean = None;
             out.torque_nm = self.prev;
             return;
         }
@@ -986,6 +991,45 @@ mod tests {
             let up = run(&mut ctl, 20, true, &mut out);
             assert_eq!(up[19], vd, "{mode:?}");
         }
+    }
+
+    #[test]
+    fn a_hold_between_a_degraded_spell_and_the_optimisers_return_takes_over_no_bump() {
+        let mut c = cfg(ControllerMode::Torque);
+        c.controller.degraded_speed_scale = 1.0;
+        c.controller.accel_mps2 = 0.0;
+        let normals = [10.0; WHEELS];
+        let mut ctl = Controller::new(&c);
+        let mut out = WheelCmd::default();
+        ctl.update(
+            &state(1, 0.1),
+            Some(&torques(1, [0.5; 6], normals)),
+            1,
+            0.01,
+            &mut out,
+        );
+        // Degraded on the held Mo (mean 0.5), then the estimate drops out: a hold.
+        ctl.update(&state(2, 0.1), None, 2, 0.01, &mut out);
+        assert_eq!(out.status, CommandStatus::Degraded);
+        let mut held = state(3, 0.0);
+        held.status = EstimateStatus::Initialising;
+        ctl.update(&held, None, 3, 0.01, &mut out);
+        assert_eq!(out.status, CommandStatus::Hold);
+        let before = ctl.velocity_pid().integral();
+        // The optimiser and the estimate return together with a lower Mo: no bump of 0.3.
+        ctl.update(
+            &state(4, 0.1),
+            Some(&torques(4, [0.2; 6], normals)),
+            4,
+            0.01,
+            &mut out,
+        );
+        assert_eq!(out.status, CommandStatus::Normal);
+        assert!(
+            (ctl.velocity_pid().integral() - before).abs() < 0.01,
+            "{before} -> {}",
+            ctl.velocity_pid().integral()
+        );
     }
 
     #[test]
