@@ -172,25 +172,32 @@ fn of_two_runs_on_one_trace_path_the_second_is_refused_naming_the_first() {
     common::assert_clean(&first);
 }
 
-#[test]
-fn a_trace_path_naming_the_launch_file_is_refused_and_the_file_kept() {
-    let tmp = TempDir::new(&format!("edges-input-{}", std::process::id()));
-    let launch = tmp.join("mine.toml");
+/// Runs `rover <args> <launch> --set stack.prefix=… --set recorder.path="<trace>"` on a copy of
+/// the shipped launch file written to `launch`, and checks that the run is refused because the
+/// trace would replace that file, and that the file is kept.
+fn refused_as_input(args: &[&str], launch: &std::path::Path, trace: &std::path::Path, tag: &str) {
     let text =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/launch.toml")).unwrap();
-    std::fs::write(&launch, &text).unwrap();
+    std::fs::write(launch, &text).unwrap();
     let mut c = rover();
-    c.arg("launch")
-        .arg(&launch)
+    c.args(args)
+        .arg(launch)
         .arg("--set")
-        .arg(format!("stack.prefix=t{}_input", std::process::id()))
+        .arg(format!("stack.prefix=t{}_{tag}", std::process::id()))
         .arg("--set")
-        .arg(format!("recorder.path=\"{}\"", launch.display()));
+        .arg(format!("recorder.path=\"{}\"", trace.display()));
     let out = run_bounded(c);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("which this run reads"), "{err}");
-    assert_eq!(std::fs::read_to_string(&launch).unwrap(), text);
+    assert_eq!(std::fs::read_to_string(launch).unwrap(), text);
+}
+
+#[test]
+fn a_trace_path_naming_the_launch_file_is_refused_and_the_file_kept() {
+    let tmp = TempDir::new(&format!("edges-input-{}", std::process::id()));
+    let launch = tmp.join("mine.toml");
+    refused_as_input(&["launch"], &launch, &launch, "input");
 }
 
 /// `rover compare` names each mode's trace after `recorder.path`: a launch file of that name is
@@ -199,24 +206,13 @@ fn a_trace_path_naming_the_launch_file_is_refused_and_the_file_kept() {
 fn a_compare_trace_naming_its_launch_file_is_refused_and_the_file_kept() {
     let tmp = TempDir::new(&format!("edges-cmpinput-{}", std::process::id()));
     let launch = tmp.join("mine-torque.mcap");
-    let text =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/launch.toml")).unwrap();
-    std::fs::write(&launch, &text).unwrap();
-    let mut c = rover();
-    c.arg("compare")
-        .arg(&launch)
-        .args(["--modes", "torque", "--set"])
-        .arg(format!("stack.prefix=t{}_cmpinput", std::process::id()))
-        .arg("--set")
-        .arg(format!(
-            "recorder.path=\"{}\"",
-            tmp.join("mine.mcap").display()
-        ));
-    let out = run_bounded(c);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
-    assert!(err.contains("which this run reads"), "{err}");
-    assert_eq!(std::fs::read_to_string(&launch).unwrap(), text);
+    let trace = tmp.join("mine.mcap");
+    refused_as_input(
+        &["compare", "--modes", "torque"],
+        &launch,
+        &trace,
+        "cmpinput",
+    );
 }
 
 #[test]
