@@ -361,7 +361,8 @@ impl Controller {
     /// for this tick, and the wheels in the air. Without a usable sample (`Degraded`): the last
     /// usable sample's Mo and normal forces, its mean moved by the change of the gravity share
     /// since (on a slope the rover neither rolls back nor waits for the integrator to wind up);
-    /// before any, the gravity share on every wheel and an equal split of the correction.
+    /// before any, the gravity share on every wheel and an equal split of the correction. Sets
+    /// the set-point's goal for it ([`Controller::degraded_goal`]).
     fn quasi_static<'t>(
         &mut self,
         state: &State,
@@ -373,6 +374,7 @@ impl Controller {
                 && !matches!(t.status, SolveStatus::Degenerate | SolveStatus::BadInput)
                 && t.torque_nm.iter().all(|m| m.is_finite())
         });
+        self.goal = self.degraded_goal(usable.is_some());
         let share = finite_or(G * state.pitch_rad.sin() * self.share_per_g, 0.0);
         let mut bump = 0.0;
         let (mut mo, mut normals) = match usable {
@@ -444,7 +446,6 @@ impl Controller {
         }
         self.velocity.shift_integral(bump);
         out.status = normal_or_degraded(usable);
-        self.goal = self.degraded_goal(usable.is_some());
         // The mean wheel command is mean(Mo) + Mc (the shares of eq. 7 average to 1): beyond
         // these limits even the average wheel would be saturated.
         let mean_mo = mo.iter().sum::<f64>() / WHEELS as f64;
@@ -495,7 +496,6 @@ impl Controller {
         self.traction.shift_integral(bump);
         self.attitude = (state.roll_rad, state.pitch_rad);
         out.status = normal_or_degraded(usable);
-        self.goal = self.degraded_goal(usable.is_some());
         let touching = !airborne & ((1 << WHEELS) - 1);
         let rates = self
             .rates
