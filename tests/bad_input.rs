@@ -208,7 +208,7 @@ fn iceoryx_files() -> std::collections::BTreeSet<std::path::PathBuf> {
 }
 
 /// Whether a file belongs to iceoryx2's default namespace (its own prefix `iox2_` followed
-/// directly by a hash, a port or node id, or `node.`), not to a run's `iox2_<prefix>_`.
+/// directly by a hash, a port or node id, or `node.`), not to a run's `iox2_<prefix>.`.
 fn in_default_namespace(path: &std::path::Path) -> bool {
     let name = path.file_name().unwrap_or_default().to_string_lossy();
     let Some(rest) = name.strip_prefix("iox2_") else {

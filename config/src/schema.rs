@@ -50,11 +50,11 @@ pub enum TimeMode {
 
 /// Longest `stack.prefix` (characters). iceoryx2 0.10 builds every file of a run as one path of
 /// at most 255 bytes (`iceoryx2_pal_configuration::PATH_LENGTH`; it panics past that): the
-/// longest, a publisher–subscriber connection, is `/tmp/iceoryx2/` + `iox2_<prefix>_` + a 40-byte
+/// longest, a publisher–subscriber connection, is `/tmp/iceoryx2/` + `iox2_<prefix>.` + a 40-byte
 /// type hash + `_<sender id>_<receiver id>` (two decimal u128 port ids, up to 39 digits each) +
 /// `.connection`, 151 bytes besides the prefix, so a prefix of up to 104 characters always fits.
 /// The service names `<prefix>/rover/hw/sensors` (at most 255 bytes) and the node's files
-/// (`/tmp/iceoryx2/nodes/<node id>/iox2_<prefix>_<hash>.service_tag`, 118 bytes besides the prefix)
+/// (`/tmp/iceoryx2/nodes/<node id>/iox2_<prefix>.<hash>.service_tag`, 118 bytes besides the prefix)
 /// allow more. 64 leaves room to spare.
 pub const MAX_PREFIX_LEN: usize = 64;
 

@@ -6,9 +6,11 @@ use rover_config::InvalidKey;
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 
-/// File-name prefix of every iceoryx2 resource of a run.
+/// File-name prefix of every iceoryx2 resource of a run. It ends in `.`, which `stack.prefix`
+/// cannot contain, so no run's file prefix begins another's (`a_speed.` and `a_speed_sync.`):
+/// cleaning up or counting one run never touches a run whose prefix merely starts the same.
 fn file_prefix(prefix: &str) -> String {
-    format!("iox2_{prefix}_")
+    format!("iox2_{prefix}.")
 }
 
 /// How long opening a service waits for another process that is creating it. iceoryx2's 1 s
@@ -16,7 +18,7 @@ fn file_prefix(prefix: &str) -> String {
 /// failed at start-up (`HangsInCreation`, `DoesNotExist`) and was restarted.
 const CREATION_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
 
-/// The iceoryx2 configuration of a run: every file it creates starts with `iox2_<prefix>_`, so
+/// The iceoryx2 configuration of a run: every file it creates starts with `iox2_<prefix>.`, so
 /// parallel runs never share a resource and a run's leftovers can be found and removed. A prefix
 /// that `stack.prefix` does not allow (empty, other characters, longer than
 /// [`rover_config::MAX_PREFIX_LEN`], which keeps every path iceoryx2 builds within its limit) is
@@ -35,7 +37,7 @@ pub fn iceoryx_config(prefix: &str) -> Result<Config, InvalidKey> {
 
 /// Makes every file of the run owner-only (mode `rw-------` at most) and returns how many it
 /// changed. iceoryx2 creates one file readable and writable by everyone: the global management
-/// segment holding the node counter of a prefix (`/dev/shm/iox2_<prefix>_<type hash>_node.
+/// segment holding the node counter of a prefix (`/dev/shm/iox2_<prefix>.<type hash>_node.
 /// <version>.global_mgmt`, opened with `enable_global_access(true)` in iceoryx2's
 /// `node/global_management_segment.rs`), and its configuration has no setting for it; every
 /// other file it creates is owner-only already. Symbolic links and files that vanish meanwhile
@@ -203,6 +205,30 @@ mod tests {
         }
         assert_eq!(alive_nodes(&prefix), 0);
         assert!(run_files(&prefix).is_empty());
+    }
+
+    #[test]
+    fn a_prefix_that_begins_another_leaves_the_other_runs_resources_alone() {
+        // `rover compare` runs `<base>_speed` beside `<base>_speed_sync`.
+        let short = format!("rt_pre_{}", std::process::id());
+        let long = format!("{short}_sync");
+        let other = Runtime::new(&long, "producer").unwrap();
+        let _out = other.output::<HwSensors>(&HW_SENSORS).unwrap();
+        let theirs = run_files(&long);
+        assert!(!theirs.is_empty());
+        assert_eq!(
+            alive_nodes(&short),
+            0,
+            "the other run's node counts as ours"
+        );
+        assert!(run_files(&short).is_empty(), "{:?}", run_files(&short));
+        cleanup_run(&short);
+        assert_eq!(run_files(&long), theirs);
+        assert_eq!(other.counts(&HW_SENSORS).unwrap(), (1, 0));
+        drop(_out);
+        drop(other);
+        cleanup_run(&long);
+        assert!(run_files(&long).is_empty());
     }
 
     #[test]
