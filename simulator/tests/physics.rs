@@ -153,6 +153,33 @@ fn the_brake_stops_a_rover_driving_up_a_15_degree_slope_and_holds_it_there() {
 }
 
 #[test]
+fn a_driver_cycling_between_holding_torque_and_the_brake_does_not_ratchet_the_rover_back() {
+    // A driver that re-arms and drops to its brake again and again (commands late on a busy
+    // machine) while the rover stands on a 17° climb: the brake catches each wheel at the torque
+    // the motor held it with, so no switch moves the rover, however many there are.
+    let cfg = slope_cfg(17.0);
+    let mut sim = Simulator::new(&cfg).unwrap();
+    for _ in 0..100 {
+        sim.step(None);
+    }
+    let (_, t) = sense(&mut sim);
+    let held = t.applied_torque_nm;
+    let x0 = t.position_m[0];
+    let mut worst: f64 = 0.0;
+    for _ in 0..40 {
+        for _ in 0..3 {
+            sim.step_torques(&held);
+        }
+        for _ in 0..3 {
+            sim.step(None);
+        }
+        let (_, t) = sense(&mut sim);
+        worst = worst.max(x0 - t.position_m[0]);
+    }
+    assert!(worst < 0.001, "rolled back {worst} m over 40 switches");
+}
+
+#[test]
 fn constant_equal_torques_drive_forward_and_slip_is_reported_per_wheel() {
     let cfg = LaunchConfig::default();
     let mut sim = Simulator::new(&cfg).unwrap();

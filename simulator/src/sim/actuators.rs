@@ -114,7 +114,12 @@ impl Simulator {
     /// The brake, set for the coming period: on each wheel joint an implicit motor, viscous
     /// (`−brake_gain·ω`) while the wheel turns, and once it turns slower than
     /// [`BRAKE_HOLD_BELOW_RAD_S`] a damped spring holding the angle where it stopped, as a brake
-    /// holds a parked wheel. Both are saturated at the motor limit; a hold pushed past it slips
+    /// holds a parked wheel. The spring is the drivetrain's compliance behind the brake: a brake
+    /// that engages on a wheel the motor held still catches it wound by the motor's torque of
+    /// the period before, so engaging does not move the wheel, and a driver that drops to its
+    /// brake again and again does not ratchet the rover down a slope by one spring deflection
+    /// per switch. A wheel the viscous brake stopped is caught unwound (the braking torque that
+    /// stopped it is not a load it carries). Both are saturated at the motor limit; a hold pushed past it slips
     /// to the limit. Solved implicitly as the joint's motor, the brake is stable at any gain.
     ///
     /// The viscous part has to stop a wheel the slope pulls on: with a gain of 1 N·m·s/rad a
@@ -136,6 +141,7 @@ impl Simulator {
             self.brake_hold = [None; WHEELS];
             return;
         }
+        let was_driven = !self.braking;
         self.braking = true;
         let (gain, (k, hold_damping), max) =
             (self.p.brake_gain, self.p.brake_hold, self.p.torque_max);
@@ -143,7 +149,14 @@ impl Simulator {
             let theta = self.wheel_joint_angle(i);
             let hold = match self.brake_hold[i] {
                 _ if k <= 0.0 => None,
-                None if self.wheel_rel_rate(i).abs() < BRAKE_HOLD_BELOW_RAD_S => Some(theta),
+                None if self.wheel_rel_rate(i).abs() < BRAKE_HOLD_BELOW_RAD_S => {
+                    let held = if was_driven {
+                        self.last_mean_torque(i).clamp(-max, max)
+                    } else {
+                        0.0
+                    };
+                    Some(wrap_pi(theta + held / k))
+                }
                 None => None,
                 Some(a) => {
                     let d = wrap_pi(a - theta);
@@ -174,6 +187,14 @@ impl Simulator {
                     .set_motor_max_force(JointAxis::AngX, max as Real);
             }
         }
+    }
+
+    /// Wheel `i`'s mean motor torque over the last control period (N·m; 0 before the first).
+    fn last_mean_torque(&self, i: usize) -> f64 {
+        if self.last.steps == 0 {
+            return 0.0;
+        }
+        self.last.torque[i] / (f64::from(self.last.steps) * self.p.dt)
     }
 
     /// The torque the brake puts on wheel `i` (N·m, about its axle).
