@@ -49,8 +49,8 @@ struct Watch {
     heartbeat: Heartbeat,
     count: u64,
     since: Instant,
-    /// The child's run-queue wait at `since` (ns; `None`: unknown).
-    waited_at_since: Option<u64>,
+    /// The child's scheduling at `since` (`None`: unknown).
+    sched_at_since: Option<super::starvation::Sched>,
 }
 
 /// What happened to a child since the last poll.
@@ -246,7 +246,7 @@ impl Supervisor {
             heartbeat,
             count: 0,
             since: now,
-            waited_at_since: super::starvation::run_queue_wait_ns(pid),
+            sched_at_since: super::starvation::sched(pid),
         });
         tracing::debug!(process = %name, pid, "started");
         Ok(pid)
@@ -289,7 +289,7 @@ impl Supervisor {
                 if count != w.count {
                     w.count = count;
                     w.since = Instant::now();
-                    w.waited_at_since = super::starvation::run_queue_wait_ns(child.id());
+                    w.sched_at_since = super::starvation::sched(child.id());
                 }
                 let limit = if count == 0 {
                     startup
@@ -299,16 +299,16 @@ impl Supervisor {
                 let silent = w.since.elapsed();
                 // Only the silence it could have run through counts: a child starved of CPU
                 // on a busy machine is not hung.
-                let own = if silent > limit {
-                    let waited = w
-                        .waited_at_since
-                        .zip(super::starvation::run_queue_wait_ns(child.id()))
-                        .map_or(0, |(a, b)| b.saturating_sub(a));
-                    super::starvation::own_silence(silent, waited)
-                } else {
-                    silent
+                let hung = silent > limit && {
+                    use super::starvation as st;
+                    let pid = child.id();
+                    let accrued = w
+                        .sched_at_since
+                        .zip(st::sched(pid))
+                        .map(|(a, b)| a.since(b));
+                    st::hung(silent, limit, accrued, st::runnable(pid)) && !st::in_kernel_wait(pid)
                 };
-                if own > limit && !super::starvation::in_kernel_wait(child.id()) {
+                if hung {
                     // SAFETY: signalling a process group this launcher created.
                     unsafe { libc::kill(-(child.id() as i32), libc::SIGKILL) };
                     p.hung = Some(silent);
