@@ -60,6 +60,8 @@ struct Tap<T: rover_runtime::Payload> {
     incarnation: Option<u64>,
     /// The newest tick written.
     newest: Option<u64>,
+    /// The publish stamp of the newest sample taken (ns).
+    stamp: u64,
     feed: Feed<T>,
 }
 
@@ -93,6 +95,10 @@ where
                 break;
             };
             let h = s.header();
+            // A repeat: a replaced subscriber receives the publisher's history again.
+            if self.incarnation == Some(h.incarnation) && h.stamp_ns <= self.stamp {
+                continue;
+            }
             // A skip within one producer incarnation, with samples waiting all along: overwritten.
             if self.backlogged
                 && self.incarnation == Some(h.incarnation)
@@ -103,6 +109,7 @@ where
             }
             self.backlogged = true;
             self.incarnation = Some(h.incarnation);
+            self.stamp = h.stamp_ns;
             let log_time = scene.clock.log_time_ns(h.tick, utc_now_ns());
             rec.write(self.channel, log_time, h.stamp_ns, self.sequence, &s)?;
             self.sequence = self.sequence.wrapping_add(1);
@@ -166,6 +173,7 @@ where
         lost: 0,
         incarnation: None,
         newest: None,
+        stamp: 0,
         feed,
     }))
 }

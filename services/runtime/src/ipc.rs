@@ -2,6 +2,7 @@
 //! opened here with the same settings, so every process (and a restarted one) agrees on them.
 //! Both are of the stack's service variant ([`StackService`]: futex wake-ups).
 
+use crate::degraded::Degraded;
 use crate::heartbeat::{self, BEAT_SLICE};
 use crate::service::StackService;
 use crate::{RuntimeError, resources::iceoryx_config, signals::terminating};
@@ -230,12 +231,8 @@ impl Runtime {
             message: e,
         };
         let buffer = buffer.min(MAX_BUFFER);
-        let subscriber = factory
-            .subscriber_builder()
-            .buffer_size(buffer)
-            .history_request(history.min(buffer))
-            .create()
-            .map_err(|e| port_err("subscriber", format!("{e:?}")))?;
+        let degraded = Degraded::default();
+        let subscriber = new_subscriber(&factory, &full, buffer, history, &degraded)?;
         let listener = if woken {
             let l = self
                 .event(&full)?
@@ -248,7 +245,11 @@ impl Runtime {
         };
         Ok(Input {
             service: full,
+            factory,
             subscriber,
+            retiring: None,
+            degraded,
+            history,
             listener,
             buffer,
             latest: None,
@@ -264,10 +265,8 @@ impl Runtime {
             service: full.clone(),
             message: e,
         };
-        let publisher = factory
-            .publisher_builder()
-            .create()
-            .map_err(|e| port_err("publisher", format!("{e:?}")))?;
+        let degraded = Degraded::default();
+        let publisher = new_publisher(&factory, &full, &degraded)?;
         let notifier = self
             .event(&full)?
             .notifier_builder()
@@ -276,7 +275,8 @@ impl Runtime {
         Ok(Output {
             service: full,
             factory,
-            publisher,
+            publisher: publisher.into(),
+            degraded,
             notifier,
         })
     }
@@ -359,10 +359,40 @@ impl Runtime {
     }
 }
 
-/// A subscribed topic with its wake-up listener (none for a [`Runtime::reader`]).
+/// A subscriber of `factory`'s service with the stack's settings; `degraded` is marked when
+/// it loses a connection to a publisher.
+fn new_subscriber<T: Payload>(
+    factory: &PubSubFactory<StackService, T, ()>,
+    service: &str,
+    buffer: usize,
+    history: usize,
+    degraded: &Degraded,
+) -> Result<Subscriber<StackService, T, ()>, RuntimeError> {
+    factory
+        .subscriber_builder()
+        .buffer_size(buffer)
+        .history_request(history.min(buffer))
+        .set_degradation_handler(degraded.handler(service, "subscriber"))
+        .create()
+        .map_err(|e| RuntimeError::Port {
+            port: "subscriber",
+            service: service.to_string(),
+            message: format!("{e:?}"),
+        })
+}
+
+/// A subscribed topic with its wake-up listener (none for a [`Runtime::reader`]). A subscriber
+/// that lost a connection to a publisher is replaced by a fresh one, which asks for the same
+/// history; the old one is read out first, so what it holds comes before what the new one
+/// receives (a reader with history can then receive a sample twice).
 pub struct Input<T: Payload> {
     service: String,
+    factory: PubSubFactory<StackService, T, ()>,
     subscriber: Subscriber<StackService, T, ()>,
+    /// The replaced subscriber, until it is read out.
+    retiring: Option<Subscriber<StackService, T, ()>>,
+    degraded: Degraded,
+    history: usize,
     listener: Option<Listener<StackService>>,
     buffer: usize,
     latest: Option<T>,
@@ -391,6 +421,18 @@ impl<T: Payload> Input<T> {
 
     /// The next sample in arrival order, if any (copied out of shared memory).
     pub fn take(&mut self) -> Result<Option<T>, RuntimeError> {
+        self.renew_if_degraded()?;
+        if let Some(old) = &self.retiring {
+            match old.receive() {
+                Ok(Some(s)) => {
+                    let v = *s.payload();
+                    self.latest = Some(v);
+                    return Ok(Some(v));
+                }
+                // Read out, or broken: the new subscriber takes over.
+                Ok(None) | Err(_) => self.retiring = None,
+            }
+        }
         match self.subscriber.receive() {
             Ok(Some(s)) => {
                 let v = *s.payload();
@@ -504,7 +546,40 @@ impl<T: Payload> Input<T> {
         }
     }
 
-    fn has_samples(&self) -> Result<bool, RuntimeError> {
+    /// Replaces the subscriber once iceoryx2 reported a lost connection: the new one connects
+    /// to every publisher of the service.
+    fn renew_if_degraded(&mut self) -> Result<(), RuntimeError> {
+        if !self.degraded.take() {
+            return Ok(());
+        }
+        let fresh = new_subscriber(
+            &self.factory,
+            &self.service,
+            self.buffer,
+            self.history,
+            &self.degraded,
+        )?;
+        let old = std::mem::replace(&mut self.subscriber, fresh);
+        // A subscriber replaced again before it was read out: the older one's rest is lost.
+        self.retiring = Some(old);
+        Ok(())
+    }
+
+    /// Replaces the subscriber as if iceoryx2 had reported a lost connection.
+    #[cfg(test)]
+    pub(crate) fn degrade(&self) {
+        self.degraded.mark();
+    }
+
+    fn has_samples(&mut self) -> Result<bool, RuntimeError> {
+        self.renew_if_degraded()?;
+        if self
+            .retiring
+            .as_ref()
+            .is_some_and(|o| o.has_samples().unwrap_or(false))
+        {
+            return Ok(true);
+        }
         self.subscriber.has_samples().map_err(|e| RuntimeError::Io {
             op: "has_samples",
             service: self.service.clone(),
@@ -513,11 +588,31 @@ impl<T: Payload> Input<T> {
     }
 }
 
-/// A published topic with its notifier.
+/// A publisher of `factory`'s service; `degraded` is marked when it loses a connection to a
+/// subscriber.
+fn new_publisher<T: Payload>(
+    factory: &PubSubFactory<StackService, T, ()>,
+    service: &str,
+    degraded: &Degraded,
+) -> Result<Publisher<StackService, T, ()>, RuntimeError> {
+    factory
+        .publisher_builder()
+        .set_degradation_handler(degraded.handler(service, "publisher"))
+        .create()
+        .map_err(|e| RuntimeError::Port {
+            port: "publisher",
+            service: service.to_string(),
+            message: format!("{e:?}"),
+        })
+}
+
+/// A published topic with its notifier. A publisher that lost a connection to a subscriber is
+/// replaced by a fresh one before the next sample (its history starts anew).
 pub struct Output<T: Payload> {
     service: String,
     factory: PubSubFactory<StackService, T, ()>,
-    publisher: Publisher<StackService, T, ()>,
+    publisher: std::cell::RefCell<Publisher<StackService, T, ()>>,
+    degraded: Degraded,
     notifier: Notifier<StackService>,
 }
 
@@ -537,6 +632,12 @@ impl<T: Payload> Output<T> {
 
     /// Copies `value` into a loaned shared-memory sample, sends it and wakes the subscribers.
     pub fn publish(&self, value: &T) -> Result<(), RuntimeError> {
+        if self.degraded.take() {
+            match new_publisher(&self.factory, &self.service, &self.degraded) {
+                Ok(fresh) => *self.publisher.borrow_mut() = fresh,
+                Err(e) => tracing::warn!("{}: keeping the publisher: {e}", self.service),
+            }
+        }
         let io = |op, e: String| RuntimeError::Io {
             op,
             service: self.service.clone(),
@@ -544,6 +645,7 @@ impl<T: Payload> Output<T> {
         };
         let sample = self
             .publisher
+            .borrow()
             .loan_uninit()
             .map_err(|e| io("loan", format!("{e:?}")))?;
         sample
@@ -559,5 +661,78 @@ impl<T: Payload> Output<T> {
     /// Subscribers currently connected.
     pub fn subscribers(&self) -> usize {
         self.factory.dynamic_config().number_of_subscribers()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shm_types::{HW_SENSORS, HwSensors};
+
+    fn sample(tick: u64) -> HwSensors {
+        HwSensors {
+            header: Header {
+                tick,
+                ..Default::default()
+            },
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_subscriber_that_lost_a_connection_is_replaced_and_nothing_is_lost() {
+        let prefix = format!("rt_degr_{}", std::process::id());
+        {
+            let a = Runtime::new(&prefix, "producer").unwrap();
+            let b = Runtime::new(&prefix, "consumer").unwrap();
+            let out = a.output::<HwSensors>(&HW_SENSORS).unwrap();
+            let mut inp = b.recording_reader::<HwSensors>(&HW_SENSORS, 64).unwrap();
+            for t in 0..5 {
+                out.publish(&sample(t)).unwrap();
+            }
+            assert_eq!(inp.take().unwrap().unwrap().header.tick, 0);
+            inp.degrade();
+            for t in 5..8 {
+                out.publish(&sample(t)).unwrap();
+            }
+            let mut got = Vec::new();
+            while let Some(s) = inp.take().unwrap() {
+                got.push(s.header.tick);
+            }
+            // The old subscriber is read out first (here it was never cut off).
+            assert_eq!(got, [1, 2, 3, 4, 5, 6, 7]);
+            // The replacement is a subscriber of the service like any other, and receives the
+            // publisher's history with its next sample.
+            assert_eq!(out.subscribers(), 1);
+            out.publish(&sample(8)).unwrap();
+            let mut fresh = Vec::new();
+            while let Some(s) = inp.take().unwrap() {
+                fresh.push(s.header.tick);
+            }
+            assert_eq!(fresh, (0..=8).collect::<Vec<u64>>());
+        }
+        crate::cleanup_run(&prefix);
+    }
+
+    #[test]
+    fn a_publisher_that_lost_a_connection_is_replaced_and_delivers() {
+        let prefix = format!("rt_degp_{}", std::process::id());
+        {
+            let a = Runtime::new(&prefix, "producer").unwrap();
+            let b = Runtime::new(&prefix, "consumer").unwrap();
+            let out = a.output::<HwSensors>(&HW_SENSORS).unwrap();
+            let mut inp = b.reader::<HwSensors>(&HW_SENSORS, 16).unwrap();
+            out.publish(&sample(1)).unwrap();
+            out.degraded.mark();
+            out.publish(&sample(2)).unwrap();
+            out.publish(&sample(3)).unwrap();
+            let mut got = Vec::new();
+            while let Some(s) = inp.take().unwrap() {
+                got.push(s.header.tick);
+            }
+            assert_eq!(got, [1, 2, 3]);
+            assert_eq!(b.counts(&HW_SENSORS).unwrap().0, 1, "one publisher");
+        }
+        crate::cleanup_run(&prefix);
     }
 }

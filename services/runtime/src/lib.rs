@@ -21,6 +21,7 @@
 //! ```
 
 mod clock;
+mod degraded;
 mod error;
 mod futex;
 pub mod heartbeat;
