@@ -162,6 +162,20 @@ pub fn missing_ticks(trace: &Trace, topic: &str) -> Vec<(u64, u64)> {
         .collect()
 }
 
+/// Periods at the end of a run the simulator may step without a recorded command and without
+/// counting it missed: the stack stopping around its last tick.
+pub const COMMAND_TAIL_SLACK: u64 = 3;
+
+/// Ticks at the end of the run (`ticks` of the simulator, `missed` commands it counted) that
+/// the trace lacks motor commands for and nothing explains, if any: the simulator steps every
+/// period on a command or counts a missed one, so a command topic that ends earlier than that
+/// lost its tail in the recorder. `None` also for a trace without any command.
+pub fn command_tail_lost(trace: &Trace, ticks: u64, missed: u64) -> Option<u64> {
+    let last = trace.check_ticks(HW_MOTORS.name).last?;
+    let tail = ticks.checked_sub(1)?.saturating_sub(last);
+    (tail > missed + COMMAND_TAIL_SLACK).then_some(tail)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -242,5 +256,18 @@ mod tests {
         let t = trace_of(vec![], motors);
         assert_eq!(armed_without_fresh_command(&t, 2), vec![5]);
         assert_eq!(time_to_safe_periods(&t), vec![(6, 3)]);
+    }
+
+    #[test]
+    fn commands_that_end_before_the_run_are_a_lost_tail_unless_counted_missed() {
+        let t = trace_of(vec![], (0..90u64).map(samples::hw_motors).collect());
+        // The run went on to tick 99: ten ticks without a command.
+        assert_eq!(command_tail_lost(&t, 100, 0), Some(10));
+        // Seven of them counted missed by the simulator: within the slack.
+        assert_eq!(command_tail_lost(&t, 100, 7), None);
+        // Commands to the end.
+        assert_eq!(command_tail_lost(&t, 91, 0), None);
+        assert_eq!(command_tail_lost(&t, 90 + COMMAND_TAIL_SLACK, 0), None);
+        assert_eq!(command_tail_lost(&trace_of(vec![], vec![]), 100, 0), None);
     }
 }

@@ -262,10 +262,17 @@ impl Summary {
             .collect();
         // The simulator's topics have a sample at every tick, so a tick missing there is the
         // recorder's loss; the chain's gaps may be a process that was down, recorded faithfully.
-        let lost: Vec<String> = from_simulator
+        let mut lost: Vec<String> = from_simulator
             .iter()
             .filter_map(|t| self.trace_gaps.get(*t).map(|n| format!("{n} ticks of {t}")))
             .collect();
+        if let Some(n) =
+            recorder::invariants::command_tail_lost(trace, self.ticks, self.missed_commands)
+        {
+            let t = shm_types::HW_MOTORS.name;
+            *self.trace_gaps.entry(t.to_string()).or_default() += n;
+            lost.push(format!("the last {n} ticks of {t}"));
+        }
         if !lost.is_empty() {
             self.trace_incomplete = Some(format!("{} missing", lost.join(", ")));
         }

@@ -266,6 +266,21 @@ pub fn check(
             );
         }
     }
+    let counter = |k: &str| r.summary.as_ref().and_then(|s| s[k].as_u64());
+    if let (Some(ticks), Some(missed)) = (counter("ticks"), counter("missed_commands"))
+        && let Some(n) = invariants::command_tail_lost(&trace, ticks, missed)
+    {
+        f.ticks_lost += n;
+        flag(
+            None,
+            Some(ticks.saturating_sub(n)),
+            "trace",
+            format!(
+                "the last {n} ticks of {} missing",
+                shm_types::HW_MOTORS.name
+            ),
+        );
+    }
     (f, v)
 }
 
