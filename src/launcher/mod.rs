@@ -440,16 +440,35 @@ fn supervise(
                     );
                     (name, "exited", status.clone())
                 }
-                Event::Hung { name, pid, silent } => {
+                Event::Hung {
+                    name,
+                    pid,
+                    silent,
+                    why,
+                } => {
                     tracing::warn!(
-                        "{name} (pid {pid}) made no progress for {} ms: killing it",
+                        "{name} (pid {pid}) made no progress for {} ms ({why}): killing it",
                         silent.as_millis()
                     );
                     (
                         name,
                         "hung",
-                        format!("pid {pid}, {} ms", silent.as_millis()),
+                        format!("pid {pid}, {} ms, {why}", silent.as_millis()),
                     )
+                }
+                Event::Starved {
+                    name,
+                    pid,
+                    silent,
+                    ran,
+                } => {
+                    let detail = format!(
+                        "pid {pid}, {} ms without progress, {} ms of it on a CPU: a busy machine",
+                        silent.as_millis(),
+                        ran.as_millis()
+                    );
+                    tracing::warn!("{name} starved ({detail}): not killed");
+                    (name, "starved", detail)
                 }
                 Event::Restarted { name, pid, count } => {
                     tracing::warn!("restarted {name} (pid {pid}, restart {count})");
@@ -471,6 +490,7 @@ fn supervise(
                 } => format!("exited ({detail}); restarting"),
                 Event::Exited { .. } => format!("exited ({detail})"),
                 Event::Hung { .. } => format!("made no progress ({detail}): killed"),
+                Event::Starved { .. } => format!("starved ({detail}): not killed"),
                 Event::Restarted { .. } => format!("restarted ({detail})"),
             };
             log.say(tick, level, process.name(), &text);

@@ -87,19 +87,46 @@ fn own_silence(silent: Duration, waited_ns: u64) -> Duration {
     silent.saturating_sub(Duration::from_nanos(waited_ns))
 }
 
-/// Whether a child silent past its `limit` is hung. `accrued` is its scheduling since its last
-/// beat (`None`: unknown, then only the silence decides), `runnable` whether a thread of it is
-/// queued or running now. Starved (runnable with less than a quarter of `limit` on a CPU since
-/// the beat) is not hung: the scheduler, not the child, holds it.
-pub fn hung(silent: Duration, limit: Duration, accrued: Option<Sched>, runnable: bool) -> bool {
+/// What a child's silence means.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Verdict {
+    /// Within its limit once the time it waited for a CPU is taken off.
+    Alive,
+    /// Runnable, with little CPU since its last beat: the scheduler, not the child, holds it.
+    Starved {
+        /// Its time on a CPU since the beat.
+        ran: Duration,
+    },
+    /// Hung: why.
+    Hung(String),
+}
+
+/// Judges a child silent for `silent` against its `limit`. `accrued` is its scheduling since its
+/// last beat (`None`: unknown, then only the silence decides), `runnable` whether a thread of it
+/// is queued or running now. Starved is runnable with less than a quarter of `limit` on a CPU
+/// since the beat.
+pub fn judge(silent: Duration, limit: Duration, accrued: Option<Sched>, runnable: bool) -> Verdict {
     let Some(a) = accrued else {
-        return silent > limit;
+        return if silent > limit {
+            Verdict::Hung("no progress (the kernel gives no scheduling statistics)".into())
+        } else {
+            Verdict::Alive
+        };
     };
     if own_silence(silent, a.wait_ns) <= limit {
-        return false;
+        return Verdict::Alive;
     }
     let ran = Duration::from_nanos(a.cpu_ns);
-    !runnable || ran >= limit / 4
+    if !runnable {
+        Verdict::Hung("stopped or blocked: no thread of it runnable".into())
+    } else if ran >= limit / 4 {
+        Verdict::Hung(format!(
+            "spinning: {} ms on a CPU without progress",
+            ran.as_millis()
+        ))
+    } else {
+        Verdict::Starved { ran }
+    }
 }
 
 #[cfg(test)]
@@ -127,20 +154,34 @@ mod tests {
                 wait_ns: wait_ms * 1_000_000,
             })
         };
+        let hung = |v: Verdict, why: &str| matches!(v, Verdict::Hung(w) if w.contains(why));
         // Stopped or deadlocked: neither ran nor waited.
-        assert!(hung(silent, limit, s(0, 0), false));
+        assert!(hung(
+            judge(silent, limit, s(0, 0), false),
+            "stopped or blocked"
+        ));
         // Spinning: on a CPU for most of the silence.
-        assert!(hung(silent, limit, s(1400, 0), true));
+        assert!(hung(
+            judge(silent, limit, s(1400, 0), true),
+            "spinning: 1400 ms"
+        ));
         // Spinning on a busy machine: a share of the CPU, the rest queued.
-        assert!(hung(silent, limit, s(300, 100), true));
+        assert!(hung(judge(silent, limit, s(300, 100), true), "spinning"));
         // Starved: queued now, a few ms of CPU, its current spell not counted yet.
-        assert!(!hung(silent, limit, s(7, 200), true));
+        assert_eq!(
+            judge(silent, limit, s(7, 200), true),
+            Verdict::Starved {
+                ran: Duration::from_millis(7)
+            }
+        );
         // Waited for most of the silence: within its limit.
-        assert!(!hung(silent, limit, s(5, 1200), false));
+        assert_eq!(judge(silent, limit, s(5, 1200), false), Verdict::Alive);
         // Within its limit anyway.
-        assert!(!hung(Duration::from_millis(900), limit, s(0, 0), false));
+        let short = Duration::from_millis(900);
+        assert_eq!(judge(short, limit, s(0, 0), false), Verdict::Alive);
         // The kernel does not say: the silence decides.
-        assert!(hung(silent, limit, None, true));
+        assert!(hung(judge(silent, limit, None, true), "no progress"));
+        assert_eq!(judge(short, limit, None, true), Verdict::Alive);
     }
 
     #[test]

@@ -51,6 +51,8 @@ struct Watch {
     since: Instant,
     /// The child's scheduling at `since` (`None`: unknown).
     sched_at_since: Option<super::starvation::Sched>,
+    /// Its starvation since `since` is reported.
+    starved_told: bool,
 }
 
 /// What happened to a child since the last poll.
@@ -73,6 +75,20 @@ pub enum Event {
         pid: u32,
         /// How long it had made no progress.
         silent: Duration,
+        /// Why it counts as hung (stopped, blocked, spinning).
+        why: String,
+    },
+    /// It made no progress for longer than its `hang_timeout_ms` while runnable and hardly
+    /// scheduled: starved by a busy machine, not killed. Reported once per silence.
+    Starved {
+        /// Which process.
+        name: Process,
+        /// Its PID.
+        pid: u32,
+        /// How long it had made no progress when it was found starved.
+        silent: Duration,
+        /// Its time on a CPU meanwhile.
+        ran: Duration,
     },
     /// It was started again.
     Restarted {
@@ -204,6 +220,7 @@ impl Supervisor {
             .arg("--launch")
             .arg(&self.launch_file)
             .env("ROVER_RESTARTS", restarts.to_string())
+            .env(rover_runtime::heartbeat::PROCESS_ENV, name.name())
             .env("ROVER_PARENT_PID", parent.to_string())
             .env(HEARTBEAT_ENV, &beat_file)
             .envs(self.env.iter().chain(env).map(|(k, v)| (k, v)))
@@ -247,6 +264,7 @@ impl Supervisor {
             count: 0,
             since: now,
             sched_at_since: super::starvation::sched(pid),
+            starved_told: false,
         });
         tracing::debug!(process = %name, pid, "started");
         Ok(pid)
@@ -290,6 +308,7 @@ impl Supervisor {
                     w.count = count;
                     w.since = Instant::now();
                     w.sched_at_since = super::starvation::sched(child.id());
+                    w.starved_told = false;
                 }
                 let limit = if count == 0 {
                     startup
@@ -299,23 +318,37 @@ impl Supervisor {
                 let silent = w.since.elapsed();
                 // Only the silence it could have run through counts: a child starved of CPU
                 // on a busy machine is not hung.
-                let hung = silent > limit && {
-                    use super::starvation as st;
-                    let pid = child.id();
+                use super::starvation as st;
+                let pid = child.id();
+                let verdict = if silent > limit && !st::in_kernel_wait(pid) {
                     let accrued = w
                         .sched_at_since
                         .zip(st::sched(pid))
                         .map(|(a, b)| a.since(b));
-                    st::hung(silent, limit, accrued, st::runnable(pid)) && !st::in_kernel_wait(pid)
+                    st::judge(silent, limit, accrued, st::runnable(pid))
+                } else {
+                    st::Verdict::Alive
                 };
-                if hung {
+                if let st::Verdict::Starved { ran } = verdict
+                    && !w.starved_told
+                {
+                    w.starved_told = true;
+                    events.push(Event::Starved {
+                        name: p.entry.name,
+                        pid,
+                        silent,
+                        ran,
+                    });
+                }
+                if let st::Verdict::Hung(why) = verdict {
                     // SAFETY: signalling a process group this launcher created.
                     unsafe { libc::kill(-(child.id() as i32), libc::SIGKILL) };
                     p.hung = Some(silent);
                     events.push(Event::Hung {
                         name: p.entry.name,
-                        pid: child.id(),
+                        pid,
                         silent,
+                        why,
                     });
                 }
             }

@@ -116,7 +116,15 @@ impl Run {
 
     /// Starts the launcher in the background.
     pub fn spawn(&mut self, sets: &[&str]) {
-        self.child = Some(self.command(sets).spawn().expect("spawn rover launch"));
+        self.spawn_with_env(sets, &[]);
+    }
+
+    /// Starts the launcher in the background with extra environment variables (which its
+    /// children inherit).
+    pub fn spawn_with_env(&mut self, sets: &[&str], env: &[(&str, &str)]) {
+        let mut c = self.command(sets);
+        c.envs(env.iter().copied());
+        self.child = Some(c.spawn().expect("spawn rover launch"));
     }
 
     /// Waits for the background launcher (bounded) and returns (success, stdout, stderr).

@@ -134,12 +134,91 @@ fn own() -> Option<&'static Heartbeat> {
 pub fn beat() {
     if let Some(h) = own() {
         h.beat();
+        if let Some((hang, at)) = injected_hang()
+            && h.count() >= at
+        {
+            hang.enter();
+        }
     }
+}
+
+/// Fault injection for the hang tests: `<process>:<block|spin>:<beats>` makes the first
+/// incarnation of that process (named by [`PROCESS_ENV`], which the launcher sets) block for
+/// ever on a futex, or spin for ever, at that beat: a deadlocked and a livelocked loop, as the
+/// launcher's hang detection has to tell them from a starved one.
+pub const FAULT_HANG_ENV: &str = "ROVER_FAULT_HANG";
+/// The name of the process the launcher started, and the incarnation's restart count.
+pub const PROCESS_ENV: &str = "ROVER_PROCESS";
+
+/// How an injected hang holds the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Hang {
+    /// Asleep on a futex that nobody wakes: deadlocked.
+    Block,
+    /// Running without end: livelocked.
+    Spin,
+}
+
+impl Hang {
+    fn enter(self) -> ! {
+        tracing::warn!("{FAULT_HANG_ENV}: hanging ({self:?}) on purpose");
+        loop {
+            match self {
+                Hang::Block => std::thread::park(),
+                Hang::Spin => std::hint::spin_loop(),
+            }
+        }
+    }
+}
+
+/// The hang [`FAULT_HANG_ENV`] asks of this incarnation, and at which beat.
+fn injected_hang() -> Option<(Hang, u64)> {
+    static HANG: OnceLock<Option<(Hang, u64)>> = OnceLock::new();
+    *HANG.get_or_init(|| {
+        let spec = std::env::var(FAULT_HANG_ENV).ok()?;
+        let me = std::env::var(PROCESS_ENV).ok()?;
+        let first = std::env::var("ROVER_RESTARTS").is_ok_and(|r| r == "0");
+        parse_hang(&spec, &me).filter(|_| first)
+    })
+}
+
+/// `<process>:<block|spin>:<beats>` for process `me`; anything else, or another process: none.
+fn parse_hang(spec: &str, me: &str) -> Option<(Hang, u64)> {
+    let mut f = spec.split(':');
+    let (who, how, at) = (f.next()?, f.next()?, f.next()?.parse().ok()?);
+    let hang = match how {
+        "block" => Hang::Block,
+        "spin" => Hang::Spin,
+        _ => return None,
+    };
+    (who == me && f.next().is_none()).then_some((hang, at))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_injected_hang_names_its_process_and_beat() {
+        assert_eq!(
+            parse_hang("estimator:spin:200", "estimator"),
+            Some((Hang::Spin, 200))
+        );
+        assert_eq!(
+            parse_hang("sensor:block:5", "sensor"),
+            Some((Hang::Block, 5))
+        );
+        assert_eq!(parse_hang("sensor:block:5", "estimator"), None);
+        for bad in [
+            "sensor",
+            "sensor:nap:5",
+            "sensor:block",
+            "sensor:block:x",
+            "a:block:1:2",
+        ] {
+            assert_eq!(parse_hang(bad, "sensor"), None, "{bad}");
+        }
+    }
 
     #[test]
     fn beats_of_one_mapping_are_seen_through_another() {
