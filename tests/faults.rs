@@ -41,6 +41,18 @@ fn assert_whole(t: &recorder::Trace, last: u64) {
             r.last
         );
     }
+    // Each recorder that finished its segment counted its drops: none.
+    let counts: Vec<&std::collections::BTreeMap<String, String>> = t
+        .metadata
+        .iter()
+        .filter(|m| m.name == recorder::RECORDER_METADATA)
+        .map(|m| &m.entries)
+        .collect();
+    assert!(!counts.is_empty(), "no recorder counted its drops");
+    for c in counts {
+        assert_eq!(c.len(), shm_types::ALL_TOPICS.len(), "{c:?}");
+        assert!(c.values().all(|n| n == "0"), "{c:?}");
+    }
 }
 
 /// SIGKILLs the named processes of `run` together once the simulator has reached `tick`.
@@ -282,6 +294,49 @@ fn a_hung_process_is_killed_and_restarted_and_a_brief_stop_is_waited_out() {
     assert!(invariants::armed_without_fresh_command(&t, 2).is_empty());
     assert!(invariants::backward_excursion_m(&t, false) < MAX_BACKWARD_M);
     assert_clean(&run);
+}
+
+#[test]
+fn a_deadlocked_and_a_spinning_process_are_killed_as_hung_and_the_summary_says_which() {
+    // The fault injection of the runtime's heartbeat: the first incarnation blocks on a futex
+    // for ever, or spins, at its 300th beat; its successor runs normally.
+    for (process, how, why) in [
+        ("controller", "block", "stopped or blocked"),
+        ("estimator", "spin", "spinning"),
+    ] {
+        let mut run = Run::new(&format!("hang_{how}"));
+        let spec = format!("{process}:{how}:300");
+        let timeout = format!("process.{process}.hang_timeout_ms=400");
+        run.spawn_with_env(
+            &["stack.distance_m=0.6", FAST_TIMEOUT, &timeout],
+            &[("ROVER_FAULT_HANG", &spec)],
+        );
+        let (ok, out, err) = run.wait(LIMIT);
+        assert!(ok, "{out}\n{err}");
+        let s = run.summary();
+        assert_eq!(s["outcome"], "finished", "{s}");
+        assert_eq!(s["restarts_by_process"][process], 1, "{s}");
+        let events = s["events"].as_array().unwrap();
+        let hung: Vec<&serde_json::Value> = events
+            .iter()
+            .filter(|e| e["process"] == process && e["event"] == "hung")
+            .collect();
+        assert_eq!(hung.len(), 1, "{events:?}");
+        let detail = hung[0]["detail"].as_str().unwrap();
+        assert!(detail.contains(why), "{detail}");
+        // Killed once silent past its limit, not before.
+        let ms: f64 = detail
+            .split(", ")
+            .nth(1)
+            .and_then(|d| d.strip_suffix(" ms"))
+            .and_then(|d| d.parse().ok())
+            .unwrap_or_else(|| panic!("{detail}"));
+        assert!(ms >= 400.0, "{detail}");
+        assert_eq!(s["restarts"], 1, "only the hung process restarts: {s}");
+        let t = trace(&run);
+        assert!(invariants::armed_without_fresh_command(&t, 2).is_empty());
+        assert_clean(&run);
+    }
 }
 
 #[test]

@@ -77,5 +77,6 @@ pub use segment::{
 };
 pub use ticks::TickReport;
 pub use writer::{
-    ChannelId, DEFAULT_FLUSH_INTERVAL, JsonChannel, McapRecorder, RUN_METADATA, Recorded,
+    ChannelId, DEFAULT_FLUSH_INTERVAL, DROPPED_PREFIX, JsonChannel, McapRecorder,
+    RECORDER_METADATA, RUN_METADATA, Recorded,
 };

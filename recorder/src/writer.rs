@@ -55,6 +55,12 @@ pub const DEFAULT_FLUSH_INTERVAL: Duration = Duration::from_secs(1);
 /// Name of the metadata record that describes the run (see [`McapRecorder::write_metadata`]).
 pub const RUN_METADATA: &str = "rover.run";
 
+/// Name of the metadata record a recorder writes when it finishes its segment: per topic,
+/// `dropped.<topic>`, the samples overwritten in its buffer before it read them.
+pub const RECORDER_METADATA: &str = "rover.recorder";
+/// Key prefix of [`RECORDER_METADATA`]'s counts.
+pub const DROPPED_PREFIX: &str = "dropped.";
+
 /// A channel of a [`McapRecorder`], typed by its payload so a sample cannot be written to
 /// another topic's channel.
 pub struct ChannelId<T> {

@@ -429,6 +429,7 @@ mod tests {
             latency_us: None,
             ticking_wall_s: None,
             trace_gaps: Default::default(),
+            recorder_dropped: Default::default(),
             trace_incomplete: None,
             mcap: String::new(),
             trace: String::new(),

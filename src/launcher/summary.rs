@@ -103,6 +103,10 @@ pub struct Summary {
     /// simulator's topics, every tick of the run without one (a lost head or tail too). Topics
     /// without gaps are left out.
     pub trace_gaps: BTreeMap<String, u64>,
+    /// Per topic, samples the recorders counted as overwritten in their buffers before they read
+    /// them (every incarnation's count, from the trace's `rover.recorder` records). Topics
+    /// without drops are left out.
+    pub recorder_dropped: BTreeMap<String, u64>,
     /// Why the trace does not hold the whole run (ticks of the simulator's topics missing, it is
     /// damaged, or it cannot be read); absent when it does, or when nothing was recorded.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -175,6 +179,7 @@ impl Summary {
             latency_us: None,
             ticking_wall_s: None,
             trace_gaps: BTreeMap::new(),
+            recorder_dropped: BTreeMap::new(),
             trace_incomplete: None,
             trace: String::new(),
             mcap: if cfg.enabled(Process::Recorder) {
@@ -273,8 +278,35 @@ impl Summary {
             *self.trace_gaps.entry(t.to_string()).or_default() += n;
             lost.push(format!("the last {n} ticks of {t}"));
         }
+        self.recorder_dropped = BTreeMap::new();
+        for m in trace
+            .metadata
+            .iter()
+            .filter(|m| m.name == recorder::RECORDER_METADATA)
+        {
+            for (k, v) in &m.entries {
+                if let (Some(topic), Ok(n)) =
+                    (k.strip_prefix(recorder::DROPPED_PREFIX), v.parse::<u64>())
+                    && n > 0
+                {
+                    *self.recorder_dropped.entry(topic.to_string()).or_default() += n;
+                }
+            }
+        }
+        let mut why = Vec::new();
         if !lost.is_empty() {
-            self.trace_incomplete = Some(format!("{} missing", lost.join(", ")));
+            why.push(format!("{} missing", lost.join(", ")));
+        }
+        if !self.recorder_dropped.is_empty() {
+            let d: Vec<String> = self
+                .recorder_dropped
+                .iter()
+                .map(|(t, n)| format!("{n} samples of {t}"))
+                .collect();
+            why.push(format!("{} dropped by the recorder", d.join(", ")));
+        }
+        if !why.is_empty() {
+            self.trace_incomplete = Some(why.join("; "));
         }
     }
 
@@ -339,6 +371,17 @@ impl Summary {
         }
         if !self.mcap.is_empty() {
             s.push_str(&format!("  trace           {}\n", self.mcap));
+        }
+        if !self.recorder_dropped.is_empty() {
+            let drops: Vec<String> = self
+                .recorder_dropped
+                .iter()
+                .map(|(topic, n)| format!("{topic} {n}"))
+                .collect();
+            s.push_str(&format!(
+                "  samples the recorder dropped (its buffer overflowed): {}\n",
+                drops.join(", ")
+            ));
         }
         if !self.trace_gaps.is_empty() {
             let gaps: Vec<String> = self

@@ -49,11 +49,16 @@ type Feed<T> = fn(&mut View, &T, u64, &mut Vec<Message>);
 
 /// One recorded topic.
 struct Tap<T: rover_runtime::Payload> {
+    topic: &'static str,
     input: Input<T>,
     channel: ChannelId<T>,
     sequence: u32,
     /// The buffer has not been found empty since the newest sample was taken.
     backlogged: bool,
+    /// Samples taken since the buffer was last found empty.
+    run: u64,
+    /// Ticks skipped within one producer incarnation in that run.
+    skipped: u64,
     /// Ticks skipped while backlogged: samples overwritten before they were read.
     lost: u64,
     /// The producer's incarnation in the newest sample taken.
@@ -76,8 +81,8 @@ struct Drained {
 trait Drain {
     /// Writes at most `max` waiting samples.
     fn drain(&mut self, rec: &mut McapRecorder, scene: &mut Scene, max: usize) -> Result<Drained>;
-    /// (service, samples overwritten before they were read).
-    fn overflows(&self) -> (&str, u64);
+    /// (topic, samples overwritten before they were read).
+    fn overflows(&self) -> (&'static str, u64);
     /// The newest tick written.
     fn newest_tick(&self) -> Option<u64>;
 }
@@ -99,15 +104,17 @@ where
             if self.incarnation == Some(h.incarnation) && h.stamp_ns <= self.stamp {
                 continue;
             }
-            // A skip within one producer incarnation, with samples waiting all along: overwritten.
+            // A skip within one producer incarnation, with samples waiting all along: overwritten,
+            // if the run of reads turns out long enough for the buffer to have been full.
             if self.backlogged
                 && self.incarnation == Some(h.incarnation)
                 && let Some(newest) = self.newest
                 && h.tick > newest + 1
             {
-                self.note_lost(h.tick - newest - 1);
+                self.skipped += h.tick - newest - 1;
             }
             self.backlogged = true;
+            self.run += 1;
             self.incarnation = Some(h.incarnation);
             self.stamp = h.stamp_ns;
             let log_time = scene.clock.log_time_ns(h.tick, utc_now_ns());
@@ -121,7 +128,13 @@ where
             n += 1;
         }
         if emptied {
+            // Samples are overwritten only in a full buffer, which takes `buffer` reads to empty:
+            // a shorter run's skips are the producer's own.
+            if self.run >= self.input.buffer() as u64 && self.skipped > 0 {
+                self.note_lost(self.skipped);
+            }
             self.backlogged = false;
+            (self.run, self.skipped) = (0, 0);
         }
         Ok(Drained {
             written: n,
@@ -129,8 +142,8 @@ where
         })
     }
 
-    fn overflows(&self) -> (&str, u64) {
-        (self.input.service(), self.lost)
+    fn overflows(&self) -> (&'static str, u64) {
+        (self.topic, self.lost)
     }
 
     fn newest_tick(&self) -> Option<u64> {
@@ -139,8 +152,9 @@ where
 }
 
 impl<T: rover_runtime::Payload> Tap<T> {
-    /// Counts (and once, warns of) samples overwritten in a buffer never found empty since
-    /// the sample before them (a producer that was silent leaves an empty buffer instead).
+    /// Counts (and once, warns of) samples overwritten: ticks skipped in a run of reads from a
+    /// buffer never found empty, long enough for it to have been full (a producer that was
+    /// silent leaves an empty buffer instead).
     fn note_lost(&mut self, ticks: u64) {
         if self.lost == 0 {
             tracing::warn!(
@@ -166,10 +180,13 @@ where
     let channel = rec.add_topic::<T>(topic.name)?;
     let input = rt.recording_reader::<T>(topic, BUFFER)?;
     Ok(Box::new(Tap {
+        topic: topic.name,
         input,
         channel,
         sequence: 0,
         backlogged: false,
+        run: 0,
+        skipped: 0,
         lost: 0,
         incarnation: None,
         newest: None,
@@ -353,14 +370,20 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         t.drain(&mut rec, &mut scene, usize::MAX)?;
     }
     log.drain(&mut rec, &mut scene)?;
+    let mut drops = BTreeMap::new();
     for t in &taps {
-        let (service, lost) = t.overflows();
+        let (topic, lost) = t.overflows();
         if lost > 0 {
             tracing::warn!(
-                "{service}: {lost} samples were overwritten before the recorder read them"
+                "{topic}: {lost} samples were overwritten before the recorder read them"
             );
         }
+        drops.insert(
+            format!("{}{topic}", recorder::DROPPED_PREFIX),
+            lost.to_string(),
+        );
     }
+    rec.write_metadata(recorder::RECORDER_METADATA, drops)?;
     let done = rec.finish()?;
     for (topic, n) in &done.non_finite {
         if *n > 0 {
