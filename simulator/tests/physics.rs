@@ -147,8 +147,8 @@ fn the_brake_stops_a_rover_driving_up_a_15_degree_slope_and_holds_it_there() {
     }
     let (_, t) = sense(&mut sim);
     assert!(t.speed_mps.abs() < 1e-3, "still at {} m/s", t.speed_mps);
-    // The hold's spring gives ~2 mm at the rim under this slope's pull; the stack's fault
-    // invariant allows 5 mm.
+    // The viscous brake stops it, the hold's spring gives a little under this slope's pull;
+    // the stack's fault invariant allows 5 mm.
     assert!(worst < 0.005, "rolled back {worst} m");
 }
 
@@ -492,4 +492,35 @@ fn a_slippery_patch_under_the_rover_lets_it_slide_and_one_elsewhere_does_not() {
             assert!(moved < 0.002, "patch elsewhere: moved {moved} m in 2 s");
         }
     }
+}
+
+#[test]
+fn a_driver_cycling_between_pushing_and_the_brake_on_a_climb_never_rolls_the_rover_back() {
+    // Re-armed for three periods at a little more than the holding torques (the rover creeps up
+    // the 17° climb), then braked for six, twenty times: the brake stops the creeping wheels and
+    // holds them; the hold's spring may not give back what the creep gained, switch after switch.
+    let cfg = slope_cfg(17.0);
+    let mut sim = Simulator::new(&cfg).unwrap();
+    for _ in 0..100 {
+        sim.step(None);
+    }
+    let (_, t) = sense(&mut sim);
+    let push = t.applied_torque_nm.map(|x| 1.15 * x);
+    let x0 = t.position_m[0];
+    let (mut furthest, mut worst) = (x0, 0.0f64);
+    for _ in 0..20 {
+        for k in 0..9 {
+            if k < 3 {
+                sim.step_torques(&push);
+            } else {
+                sim.step(None);
+            }
+            let (_, t) = sense(&mut sim);
+            furthest = furthest.max(t.position_m[0]);
+            worst = worst.max(furthest - t.position_m[0]);
+        }
+    }
+    let (_, t) = sense(&mut sim);
+    assert!(worst < 0.001, "rolled back {worst} m from its furthest");
+    assert!(t.position_m[0] >= x0, "lost {} m", x0 - t.position_m[0]);
 }

@@ -13,9 +13,11 @@ use crate::math::{dq, twist_angle, wrap_pi};
 /// rim) has stopped, and the brake holds it where it is.
 pub const BRAKE_HOLD_BELOW_RAD_S: f64 = 0.02;
 /// Natural frequency of a held wheel's brake (Hz): a spring critically damped on the inertia one
-/// wheel sees ([`rover_config::Rover::rolling_inertia_per_wheel`]). Stiff enough to hold a 15°
-/// slope within ~2 mm at the rim, soft enough that the solver's residuals do not creep it.
-pub const BRAKE_HOLD_HZ: f64 = 5.0;
+/// wheel sees ([`rover_config::Rover::rolling_inertia_per_wheel`]). The spring is where a stopped
+/// wheel takes up its load, so each engagement gives by load / stiffness: at 20 Hz ~0.1 mm at the
+/// rim on a 15° slope, where 5 Hz gave ~2 mm and a driver re-arming and braking every few
+/// periods rolled the rover back by that much each time.
+pub const BRAKE_HOLD_HZ: f64 = 20.0;
 
 /// What drives the wheels during one control period.
 #[derive(Debug, Clone, Copy)]
