@@ -444,7 +444,12 @@ impl Controller {
             out.status = CommandStatus::Hold;
             return [0.0; WHEELS];
         }
-        self.velocity.shift_integral(bump);
+        // The transfer keeps a command the driver follows continuous; one it does not follow
+        // (braked, re-arming from zero) has nothing to keep, and the degraded mean, an estimate
+        // on the body's pitch, would drive a restart past the set speed.
+        if dt > 0.0 {
+            self.velocity.shift_integral(bump);
+        }
         out.status = normal_or_degraded(usable);
         // The mean wheel command is mean(Mo) + Mc (the shares of eq. 7 average to 1): beyond
         // these limits even the average wheel would be saturated.
@@ -493,7 +498,9 @@ impl Controller {
             out.status = CommandStatus::Hold;
             return [0.0; WHEELS];
         }
-        self.traction.shift_integral(bump);
+        if dt > 0.0 {
+            self.traction.shift_integral(bump);
+        }
         self.attitude = (state.roll_rad, state.pitch_rad);
         out.status = normal_or_degraded(usable);
         let touching = !airborne & ((1 << WHEELS) - 1);
@@ -1097,6 +1104,50 @@ mod tests {
                 "{mode:?}: mean {} after {degraded}",
                 mean(&out.torque_nm)
             );
+        }
+    }
+
+    #[test]
+    fn the_optimisers_return_while_the_driver_brakes_takes_no_degraded_bump() {
+        // A controller restarted while the driver brakes starts degraded on the gravity share
+        // of the body's pitch (over a crest: more than the rover needs); the optimiser's first
+        // sample comes before the driver re-arms. Nothing the driver follows is to be kept
+        // continuous: the loop's integral stays where it was.
+        for mode in [ControllerMode::Torque, ControllerMode::Traction] {
+            let mut c = cfg(mode);
+            c.controller.slew_nm_per_s = 1e9;
+            let s = |tick| State {
+                pitch_rad: 15f64.to_radians(),
+                ..state(tick, 0.0)
+            };
+            let integral = |ctl: &Controller| match mode {
+                ControllerMode::Traction => ctl.traction().velocity_pid().integral(),
+                _ => ctl.velocity_pid().integral(),
+            };
+            let mut ctl = Controller::new(&c);
+            let mut out = WheelCmd::default();
+            let braked = |tick| shm_types::HwMotors {
+                header: Header {
+                    tick,
+                    ..Default::default()
+                },
+                state: DriverState::SafeBrake,
+                ..Default::default()
+            };
+            ctl.observe_driver(&braked(10));
+            ctl.update(&s(10), None, 10, 0.01, &mut out);
+            assert_eq!(out.status, CommandStatus::Degraded);
+            ctl.observe_driver(&braked(11));
+            let low = [0.25; WHEELS];
+            ctl.update(
+                &s(11),
+                Some(&torques(11, low, [10.0; WHEELS])),
+                11,
+                0.01,
+                &mut out,
+            );
+            assert_eq!(out.status, CommandStatus::Normal);
+            assert_eq!(integral(&ctl), 0.0, "{mode:?}");
         }
     }
 

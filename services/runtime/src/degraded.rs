@@ -41,7 +41,8 @@ impl Degraded {
 
     /// Whether the port lost a connection since the last call (and clears the mark).
     pub(crate) fn take(&self) -> bool {
-        self.0.swap(false, Ordering::AcqRel)
+        // A plain load first: the control path asks at every sample.
+        self.0.load(Ordering::Relaxed) && self.0.swap(false, Ordering::AcqRel)
     }
 
     /// Marks the port as if iceoryx2 had reported a lost connection.
