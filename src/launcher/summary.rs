@@ -104,8 +104,10 @@ pub struct Summary {
     /// without gaps are left out.
     pub trace_gaps: BTreeMap<String, u64>,
     /// Per topic, samples the recorders counted as overwritten in their buffers before they read
-    /// them (every incarnation's count, from the trace's `rover.recorder` records). Topics
-    /// without drops are left out.
+    /// them (every incarnation's count, from the trace's `rover.recorder` records): ticks a
+    /// producer's incarnation skipped while the recorder read a backlog at least its buffer long,
+    /// an upper bound (a producer's own skip in such a backlog counts too), so it is reported
+    /// and does not by itself make the trace incomplete. Topics without drops are left out.
     pub recorder_dropped: BTreeMap<String, u64>,
     /// Why the trace does not hold the whole run (ticks of the simulator's topics missing, it is
     /// damaged, or it cannot be read); absent when it does, or when nothing was recorded.
@@ -297,14 +299,6 @@ impl Summary {
         if !lost.is_empty() {
             why.push(format!("{} missing", lost.join(", ")));
         }
-        if !self.recorder_dropped.is_empty() {
-            let d: Vec<String> = self
-                .recorder_dropped
-                .iter()
-                .map(|(t, n)| format!("{n} samples of {t}"))
-                .collect();
-            why.push(format!("{} dropped by the recorder", d.join(", ")));
-        }
         if !why.is_empty() {
             self.trace_incomplete = Some(why.join("; "));
         }
@@ -379,7 +373,7 @@ impl Summary {
                 .map(|(topic, n)| format!("{topic} {n}"))
                 .collect();
             s.push_str(&format!(
-                "  samples the recorder dropped (its buffer overflowed): {}\n",
+                "  samples the recorder may have dropped (ticks skipped in a backlog as long as its buffer): {}\n",
                 drops.join(", ")
             ));
         }
