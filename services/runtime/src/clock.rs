@@ -43,6 +43,7 @@ impl Metronome {
     pub fn wait(&mut self) -> Option<u64> {
         loop {
             crate::heartbeat::beat();
+            crate::ipc::refresh_outputs();
             let slice_end = monotonic_ns().saturating_add(BEAT_SLICE.as_nanos() as u64);
             let until = self.next_ns.min(slice_end);
             let ts = libc::timespec {

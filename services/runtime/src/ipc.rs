@@ -272,10 +272,24 @@ impl Runtime {
             .notifier_builder()
             .create()
             .map_err(|e| port_err("notifier", format!("{e:?}")))?;
+        let publisher = std::rc::Rc::new(std::cell::RefCell::new(publisher));
+        let weak = std::rc::Rc::downgrade(&publisher);
+        OUTPUTS.with(|o| {
+            o.borrow_mut().push(Box::new(move || {
+                use iceoryx2::port::update_connections::UpdateConnections;
+                let Some(p) = weak.upgrade() else {
+                    return false;
+                };
+                if let Ok(p) = p.try_borrow() {
+                    let _ = p.update_connections();
+                }
+                true
+            }))
+        });
         Ok(Output {
             service: full,
             factory,
-            publisher: publisher.into(),
+            publisher,
             degraded,
             notifier,
         })
@@ -471,6 +485,7 @@ impl<T: Payload> Input<T> {
     /// waits.
     pub fn wait(&mut self, timeout: Duration) -> Result<Wake, RuntimeError> {
         heartbeat::beat();
+        refresh_outputs();
         if terminating() {
             return Ok(Wake::Terminate);
         }
@@ -512,6 +527,7 @@ impl<T: Payload> Input<T> {
                 break;
             }
             heartbeat::beat();
+            refresh_outputs();
         }
         // Drain any further wake-ups so the next wait blocks until a new event.
         let _ = listener.try_wait(|_| {});
@@ -565,9 +581,10 @@ impl<T: Payload> Input<T> {
         Ok(())
     }
 
-    /// Replaces the subscriber as if iceoryx2 had reported a lost connection.
+    /// Replaces the subscriber before the next receive, as when iceoryx2 reports a lost
+    /// connection.
     #[cfg(test)]
-    pub(crate) fn degrade(&self) {
+    pub(crate) fn renew(&self) {
         self.degraded.mark();
     }
 
@@ -606,12 +623,30 @@ fn new_publisher<T: Payload>(
         })
 }
 
+thread_local! {
+    /// This thread's publishers, for [`refresh_outputs`].
+    static OUTPUTS: std::cell::RefCell<Vec<Box<dyn Fn() -> bool>>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Connects this thread's publishers to subscribers that joined since they last sent, and
+/// so delivers them the history they asked for. iceoryx2 does that only when a publisher
+/// sends: a recorder that subscribes after the chain's last sample of a run (a restart just
+/// before the end) would otherwise receive none of what its predecessor had not yet written.
+/// The runtime's waits call it; it costs a counter comparison per publisher when nobody joined.
+pub fn refresh_outputs() {
+    OUTPUTS.with(|o| {
+        if let Ok(mut list) = o.try_borrow_mut() {
+            list.retain(|refresh| refresh());
+        }
+    });
+}
+
 /// A published topic with its notifier. A publisher that lost a connection to a subscriber is
 /// replaced by a fresh one before the next sample (its history starts anew).
 pub struct Output<T: Payload> {
     service: String,
     factory: PubSubFactory<StackService, T, ()>,
-    publisher: std::cell::RefCell<Publisher<StackService, T, ()>>,
+    publisher: std::rc::Rc<std::cell::RefCell<Publisher<StackService, T, ()>>>,
     degraded: Degraded,
     notifier: Notifier<StackService>,
 }
@@ -691,7 +726,7 @@ mod tests {
                 out.publish(&sample(t)).unwrap();
             }
             assert_eq!(inp.take().unwrap().unwrap().header.tick, 0);
-            inp.degrade();
+            inp.renew();
             for t in 5..8 {
                 out.publish(&sample(t)).unwrap();
             }
@@ -710,6 +745,34 @@ mod tests {
                 fresh.push(s.header.tick);
             }
             assert_eq!(fresh, (0..=8).collect::<Vec<u64>>());
+        }
+        crate::cleanup_run(&prefix);
+    }
+
+    #[test]
+    fn a_late_recorder_gets_the_history_without_waiting_for_the_next_sample() {
+        let prefix = format!("rt_late_{}", std::process::id());
+        {
+            let a = Runtime::new(&prefix, "producer").unwrap();
+            let b = Runtime::new(&prefix, "recorder").unwrap();
+            let out = a.output::<HwSensors>(&HW_SENSORS).unwrap();
+            for t in 0..5 {
+                out.publish(&sample(t)).unwrap();
+            }
+            // The producer's last sample is out; a recorder subscribes after it.
+            let mut inp = b.recording_reader::<HwSensors>(&HW_SENSORS, 64).unwrap();
+            assert!(inp.take().unwrap().is_none(), "history before any refresh");
+            // The producer only waits (its waits refresh its outputs).
+            refresh_outputs();
+            let mut got = Vec::new();
+            while let Some(s) = inp.take().unwrap() {
+                got.push(s.header.tick);
+            }
+            assert_eq!(got, [0, 1, 2, 3, 4]);
+            drop(out);
+            // A dropped output leaves the list.
+            refresh_outputs();
+            OUTPUTS.with(|o| assert!(o.borrow().is_empty()));
         }
         crate::cleanup_run(&prefix);
     }
