@@ -367,29 +367,25 @@ impl Summary {
             s.push_str(&format!("  trace           {}\n", self.mcap));
         }
         if !self.recorder_dropped.is_empty() {
-            let drops: Vec<String> = self
-                .recorder_dropped
-                .iter()
-                .map(|(topic, n)| format!("{topic} {n}"))
-                .collect();
             s.push_str(&format!(
                 "  samples the recorder may have dropped (ticks skipped in a backlog as long as its buffer): {}\n",
-                drops.join(", ")
+                per_topic(&self.recorder_dropped)
             ));
         }
         if !self.trace_gaps.is_empty() {
-            let gaps: Vec<String> = self
-                .trace_gaps
-                .iter()
-                .map(|(topic, n)| format!("{topic} {n}"))
-                .collect();
             s.push_str(&format!(
                 "  ticks missing from the trace: {} (`rover report` lists them)\n",
-                gaps.join(", ")
+                per_topic(&self.trace_gaps)
             ));
         }
         s
     }
+}
+
+/// `topic n, topic n, ...` of a per-topic count.
+fn per_topic(counts: &BTreeMap<String, u64>) -> String {
+    let parts: Vec<String> = counts.iter().map(|(t, n)| format!("{t} {n}")).collect();
+    parts.join(", ")
 }
 
 /// (median, p99, max) of a sample, None when it is empty.

@@ -436,30 +436,29 @@ impl<T: Payload> Input<T> {
     /// The next sample in arrival order, if any (copied out of shared memory).
     pub fn take(&mut self) -> Result<Option<T>, RuntimeError> {
         self.renew_if_degraded()?;
+        let mut got = None;
         if let Some(old) = &self.retiring {
             match old.receive() {
-                Ok(Some(s)) => {
-                    let v = *s.payload();
-                    self.latest = Some(v);
-                    return Ok(Some(v));
-                }
+                Ok(Some(s)) => got = Some(*s.payload()),
                 // Read out, or broken: the new subscriber takes over.
                 Ok(None) | Err(_) => self.retiring = None,
             }
         }
-        match self.subscriber.receive() {
-            Ok(Some(s)) => {
-                let v = *s.payload();
-                self.latest = Some(v);
-                Ok(Some(v))
-            }
-            Ok(None) => Ok(None),
-            Err(e) => Err(RuntimeError::Io {
-                op: "receive",
-                service: self.service.clone(),
-                message: format!("{e:?}"),
-            }),
+        if got.is_none() {
+            got = self
+                .subscriber
+                .receive()
+                .map_err(|e| RuntimeError::Io {
+                    op: "receive",
+                    service: self.service.clone(),
+                    message: format!("{e:?}"),
+                })?
+                .map(|s| *s.payload());
         }
+        if got.is_some() {
+            self.latest = got;
+        }
+        Ok(got)
     }
 
     /// Drains the buffer and returns the newest sample ever received (latest-value semantics).
@@ -633,7 +632,7 @@ thread_local! {
 /// sends: a recorder that subscribes after the chain's last sample of a run (a restart just
 /// before the end) would otherwise receive none of what its predecessor had not yet written.
 /// The runtime's waits call it; it costs a counter comparison per publisher when nobody joined.
-pub fn refresh_outputs() {
+pub(crate) fn refresh_outputs() {
     OUTPUTS.with(|o| {
         if let Ok(mut list) = o.try_borrow_mut() {
             list.retain(|refresh| refresh());

@@ -34,7 +34,7 @@ mod signals;
 pub use clock::{Metronome, monotonic_ns};
 pub use error::RuntimeError;
 pub use heartbeat::{HEARTBEAT_ENV, Heartbeat};
-pub use ipc::{HISTORY, Input, Output, Payload, Runtime, Wake, refresh_outputs};
+pub use ipc::{HISTORY, Input, Output, Payload, Runtime, Wake};
 pub use process::{
     RESUME_TICK_ENV, allowed_cpus, die_with_parent, first_tick, incarnation, pin_to_cpus,
     processes_naming,
