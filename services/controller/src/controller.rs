@@ -2,6 +2,7 @@
 //! the traction mode built on the paper's torques.
 
 use crate::distribute::{distribute, normals_usable};
+use crate::handover::Handover;
 use crate::joint_rates::JointRates;
 use crate::pid::{VelocityPid, free_wheel_kp};
 use crate::sync::{SyncParams, VelocitySync};
@@ -42,11 +43,9 @@ struct WheelRates {
 struct QuasiStatic<'t> {
     /// The optimiser's sample, if fresh and usable.
     usable: Option<&'t Torques>,
-    /// Mo per wheel (0 in the air): the optimiser's, or in degraded mode the held one.
+    /// Mo per wheel (0 in the air): the optimiser's, or in degraded mode the held one, with
+    /// the handover's fading offset.
     mo: [f64; WHEELS],
-    /// How much the mean Mo fell at the optimiser's return (N·m): the velocity loop takes it
-    /// over, so the command is continuous.
-    bump: f64,
     /// The normal forces equation (7) distributes by.
     normals: [f64; WHEELS],
     /// Bit i: wheel i in the air.
@@ -100,8 +99,8 @@ pub struct Controller {
     attitude: (f64, f64),
     /// The last usable optimiser sample, held for degraded mode.
     held: Option<HeldMo>,
-    /// The mean Mo degraded mode used at the last tick, while the optimiser is out.
-    degraded_mean: Option<f64>,
+    /// The handover from the held Mo back to the optimiser's.
+    handover: Handover,
     /// Mass times wheel radius over the number of wheels (kg·m): the gravity share per wheel
     /// of the rover on a plane is `G·sin(pitch)` times this.
     share_per_g: f64,
@@ -155,7 +154,7 @@ impl Controller {
             accel_x: None,
             attitude: (0.0, 0.0),
             held: None,
-            degraded_mean: None,
+            handover: Handover::default(),
             share_per_g: {
                 let model = RoverModel::new(&cfg.rover, &cfg.model);
                 finite_or(model.mass() * model.radius() / WHEELS as f64, 0.0)
@@ -341,7 +340,7 @@ impl Controller {
             // that resumes starts from the loop's own integral, not from the held Mo's mean
             // (that bump, taken over after the hold, drove a restart to 1.6 Vd in real-time
             // chaos on type 1).
-            self.degraded_mean = None;
+            self.handover.hold();
             out.torque_nm = self.prev;
             return;
         }
@@ -361,13 +360,17 @@ impl Controller {
     /// for this tick, and the wheels in the air. Without a usable sample (`Degraded`): the last
     /// usable sample's Mo and normal forces, its mean moved by the change of the gravity share
     /// since (on a slope the rover neither rolls back nor waits for the integrator to wind up);
-    /// before any, the gravity share on every wheel and an equal split of the correction. Sets
-    /// the set-point's goal for it ([`Controller::degraded_goal`]).
+    /// before any, the gravity share on every wheel and an equal split of the correction. With
+    /// a valid state, the handover's offset is on Mo and its shift in the loop's integral
+    /// ([`Handover`]; `dt` 0: the driver does not follow). Sets the set-point's goal for it
+    /// ([`Controller::degraded_goal`]).
     fn quasi_static<'t>(
         &mut self,
         state: &State,
+        state_ok: bool,
         torques: Option<&'t Torques>,
         tick: u64,
+        dt: f64,
     ) -> QuasiStatic<'t> {
         let usable = torques.filter(|t| {
             is_fresh(t.header.tick, tick, self.stale_ticks)
@@ -376,12 +379,10 @@ impl Controller {
         });
         self.goal = self.degraded_goal(usable.is_some());
         let share = finite_or(G * state.pitch_rad.sin() * self.share_per_g, 0.0);
-        let mut bump = 0.0;
+        let mean = |mo: &[f64; WHEELS]| mo.iter().sum::<f64>() / WHEELS as f64;
+        let integral = self.loop_integral();
         let (mut mo, mut normals) = match usable {
             Some(t) => {
-                if let Some(before) = self.degraded_mean.take() {
-                    bump = before - t.torque_nm.iter().sum::<f64>() / WHEELS as f64;
-                }
                 self.held = Some(HeldMo {
                     mo: t.torque_nm,
                     normals: t.normal_n,
@@ -389,15 +390,23 @@ impl Controller {
                 });
                 (t.torque_nm, t.normal_n)
             }
-            None => {
-                let (mo, normals) = match self.held {
-                    Some(h) => (h.mo.map(|m| m + share - h.share), h.normals),
-                    None => ([share; WHEELS], [f64::NAN; WHEELS]),
-                };
-                self.degraded_mean = Some(mo.iter().sum::<f64>() / WHEELS as f64);
-                (mo, normals)
-            }
+            None => match self.held {
+                Some(h) => (h.mo.map(|m| m + share - h.share), h.normals),
+                None => ([share; WHEELS], [f64::NAN; WHEELS]),
+            },
         };
+        // A hold (no valid state) resets the handover in `update`: nothing to hand over.
+        if state_ok {
+            let offset = if usable.is_some() {
+                let takeover = self.handover.usable(mean(&mo), integral, dt);
+                self.shift_loop_integral(takeover.shift);
+                takeover.offset
+            } else {
+                self.handover.degraded(mean(&mo), integral);
+                self.handover.degraded_offset(dt)
+            };
+            mo = mo.map(|m| m + offset);
+        }
         // A wheel whose tactile array says it touches nothing cannot transmit torque: it gets
         // none (it would only spin up in the air), and its share of the correction goes to the
         // wheels on the ground (N_i = 0 in equation (7)).
@@ -415,9 +424,24 @@ impl Controller {
         QuasiStatic {
             usable,
             mo,
-            bump,
             normals,
             airborne,
+        }
+    }
+
+    /// The integral of the velocity loop of this mode (N·m).
+    fn loop_integral(&self) -> f64 {
+        match self.mode {
+            ControllerMode::Traction => self.traction.velocity_pid().integral(),
+            _ => self.velocity.integral(),
+        }
+    }
+
+    /// Moves the integral of this mode's velocity loop by `delta` (N·m).
+    fn shift_loop_integral(&mut self, delta: f64) {
+        match self.mode {
+            ControllerMode::Traction => self.traction.shift_integral(delta),
+            _ => self.velocity.shift_integral(delta),
         }
     }
 
@@ -434,21 +458,14 @@ impl Controller {
         let QuasiStatic {
             usable,
             mo,
-            bump,
             normals,
             airborne,
-        } = self.quasi_static(state, torques, tick);
+        } = self.quasi_static(state, state_ok, torques, tick, dt);
         out.optimal_nm = mo;
         if !state_ok {
             self.velocity.forget_measurement();
             out.status = CommandStatus::Hold;
             return [0.0; WHEELS];
-        }
-        // The transfer keeps a command the driver follows continuous; one it does not follow
-        // (braked, re-arming from zero) has nothing to keep, and the degraded mean, an estimate
-        // on the body's pitch, would drive a restart past the set speed.
-        if dt > 0.0 {
-            self.velocity.shift_integral(bump);
         }
         out.status = normal_or_degraded(usable);
         // The mean wheel command is mean(Mo) + Mc (the shares of eq. 7 average to 1): beyond
@@ -488,18 +505,14 @@ impl Controller {
         let QuasiStatic {
             usable,
             mo,
-            bump,
             normals,
             airborne,
-        } = self.quasi_static(state, torques, tick);
+        } = self.quasi_static(state, state_ok, torques, tick, dt);
         out.optimal_nm = mo;
         if !state_ok {
             self.traction.hold();
             out.status = CommandStatus::Hold;
             return [0.0; WHEELS];
-        }
-        if dt > 0.0 {
-            self.traction.shift_integral(bump);
         }
         self.attitude = (state.roll_rad, state.pitch_rad);
         out.status = normal_or_degraded(usable);
@@ -997,6 +1010,39 @@ mod tests {
             }
             let up = run(&mut ctl, 20, true, &mut out);
             assert_eq!(up[19], vd, "{mode:?}");
+        }
+    }
+
+    #[test]
+    fn short_outages_while_mo_falls_leave_no_stale_mo_in_the_command() {
+        // Over a crest the optimiser's Mo falls from 0.3 to 0 in 0.4 s while every third
+        // sample comes late: each return steps down from the held Mo. The rover is at Vd, so
+        // nothing is to be gathered; the command follows the optimiser's Mo.
+        for mode in [ControllerMode::Torque, ControllerMode::Traction] {
+            let mut c = cfg(mode);
+            c.controller.slew_nm_per_s = 1e9;
+            c.controller.degraded_speed_scale = 1.0;
+            let normals = [10.0; WHEELS];
+            let mut ctl = Controller::new(&c);
+            let mut out = WheelCmd::default();
+            let mean = |t: &[f64; WHEELS]| t.iter().sum::<f64>() / WHEELS as f64;
+            let mo_at = |k: u64| (0.3 - 0.3 * k as f64 / 40.0).max(0.0);
+            for k in 0..=40 {
+                let t = torques(k, [mo_at(k); WHEELS], normals);
+                let sample = (k % 3 != 1).then_some(&t);
+                ctl.update(&state(k, 0.1), sample, k, 0.01, &mut out);
+            }
+            // Within 0.3 s of the last step the stale 0.3 N·m is gone from the command.
+            for k in 41..=70 {
+                let t = torques(k, [0.0; WHEELS], normals);
+                ctl.update(&state(k, 0.1), Some(&t), k, 0.01, &mut out);
+            }
+            assert!(
+                mean(&out.torque_nm).abs() < 0.01,
+                "{mode:?}: {:?}",
+                out.torque_nm
+            );
+            assert!(ctl.loop_integral().abs() < 1e-9, "{mode:?}");
         }
     }
 

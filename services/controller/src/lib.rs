@@ -30,8 +30,9 @@
 //! optimiser sample (older than `controller.stale_ticks`, or `Degenerate`/`BadInput`), status
 //! `Degraded`: the last usable sample's Mo and normal forces, their mean moved with the gravity
 //! share `m·g·sin(pitch)·R/6` of the current pitch (before any sample: that share on every
-//! wheel, Mc split equally); at the optimiser's return the velocity loop's integral takes over
-//! the change of mean Mo, so the command is continuous. Without a valid, fresh state (the
+//! wheel, Mc split equally); at the optimiser's return the command is continuous: the velocity loop's
+//! integral gives back what it gathered during the outage, and the rest of the step fades
+//! over a tenth of a second (`handover`). Without a valid, fresh state (the
 //! estimator's `Initialising` included): zero torque, status `Hold`, and the motor driver
 //! holds the rover in its safe state. A wheel whose tactile array reads nothing
 //! ([`airborne_wheels`]) gets no torque; its share of Mc goes to the others.
@@ -46,6 +47,7 @@
 
 mod controller;
 mod distribute;
+mod handover;
 mod joint_rates;
 mod pid;
 mod sync;
