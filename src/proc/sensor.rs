@@ -37,6 +37,7 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     let mut metronome = Metronome::new(ctx.period());
     let mut tick = rover_runtime::first_tick(period_ns, monotonic_ns() + period_ns);
     let mut last_raw: Option<u64> = None;
+    let mut passed = sensor::PassedOver::default();
     let mut skipped = 0;
     while !terminating() {
         if metronome.wait().is_none() {
@@ -49,9 +50,14 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         let this = tick;
         tick += 1;
         let origin = monotonic_ns();
-        let Some(raw) = raw_in.latest()? else {
+        // The newest raw sample, with what the ones before it since the last read reported.
+        while let Some(r) = raw_in.take()? {
+            passed.see(&r);
+        }
+        let Some(mut raw) = raw_in.cached() else {
             continue;
         };
+        passed.apply(&mut raw);
         // Rates over the hardware's own time base: the periods between its samples, not the
         // time between two of our reads (a lagging device, or this process starved, would
         // otherwise scale every wheel rate).

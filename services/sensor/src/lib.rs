@@ -31,7 +31,7 @@ mod timebase;
 mod units;
 
 pub use convert::SensorConverter;
-pub use timebase::hw_periods;
+pub use timebase::{PassedOver, hw_periods};
 pub use units::{
     ACCEL_MAX_MPS2, GYRO_MAX_RAD_S, MAX_WHEEL_RATE_RAD_S, angle_from_counts, angle_to_counts,
     encoder_rad_per_count, tactile_fraction,

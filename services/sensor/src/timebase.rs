@@ -1,6 +1,30 @@
-//! The hardware's time base: how many of its sample periods lie between two raw samples the
-//! real-time sensor reads, whatever the time between the reads (a lagging device, or the sensor
-//! starved on a busy machine, would otherwise scale every wheel rate).
+//! What a real-time read of raw samples accounts for: the hardware's time base (how many of its
+//! sample periods lie between two raw samples the sensor reads, whatever the time between the
+//! reads: a lagging device, or the sensor starved on a busy machine, would otherwise scale every
+//! wheel rate) and the samples it passes over.
+
+use shm_types::HwSensors;
+
+/// The raw samples a real-time read passes over: it converts only the newest, but an
+/// amplifier override in any sample since the last read stays in the one converted (a watchdog
+/// brake between two reads stopped the wheels, and the controller must not take the speed it
+/// lost for its own doing).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PassedOver {
+    overridden: u32,
+}
+
+impl PassedOver {
+    /// A raw sample read (the newest among them included).
+    pub fn see(&mut self, raw: &HwSensors) {
+        self.overridden |= raw.amplifier_override;
+    }
+
+    /// Puts what the samples since the last call reported into `newest`, and starts again.
+    pub fn apply(&mut self, newest: &mut HwSensors) {
+        newest.amplifier_override |= std::mem::take(&mut self.overridden);
+    }
+}
 
 /// Periods of the hardware between the raw sample `tick` and the one read before it (`last`):
 /// 0 for the same sample read again (no time of the hardware passed: the next new sample's
@@ -18,7 +42,26 @@ mod tests {
     use super::*;
     use crate::SensorConverter;
     use rover_config::LaunchConfig;
-    use shm_types::{HwSensors, Sensors};
+    use shm_types::Sensors;
+
+    #[test]
+    fn an_override_in_a_sample_passed_over_reaches_the_converted_one() {
+        let mut passed = PassedOver::default();
+        let braked = HwSensors {
+            amplifier_override: 1,
+            ..Default::default()
+        };
+        let mut newest = HwSensors::default();
+        passed.see(&braked);
+        passed.see(&newest);
+        passed.apply(&mut newest);
+        assert_eq!(newest.amplifier_override, 1);
+        // Once applied it is gone: the next read reports only its own samples.
+        let mut next = HwSensors::default();
+        passed.see(&next);
+        passed.apply(&mut next);
+        assert_eq!(next.amplifier_override, 0);
+    }
 
     #[test]
     fn a_sample_read_twice_does_not_halve_the_next_rate() {
