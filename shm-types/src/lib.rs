@@ -18,7 +18,7 @@ mod process;
 mod topics;
 mod wheel;
 
-pub use num::{finite_or, wrap_pi};
+pub use num::{GRAVITY, finite_or, wrap_pi};
 pub use process::Process;
 pub use topics::*;
 pub use wheel::*;

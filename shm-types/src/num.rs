@@ -1,7 +1,12 @@
-//! Two numeric rules every process applies to what it reads: one angle wrap, one fallback for a
-//! value that is not finite. Kept beside the contract so that producers and consumers agree.
+//! The numbers every process shares: the gravity the world has, one angle wrap and one
+//! fallback for a value that is not finite. Kept beside the contract so that producers and
+//! consumers agree.
 
 use std::f64::consts::{PI, TAU};
+
+/// Gravity (m/s²) of the simulated world, of the accelerometer's specific force and of the
+/// model's weights: one value, so an estimate never removes a different g than the physics adds.
+pub const GRAVITY: f64 = 9.81;
 
 /// Wraps an angle into (−π, π]; a value that is not finite is returned as it is.
 pub fn wrap_pi(a: f64) -> f64 {

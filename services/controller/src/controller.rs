@@ -9,11 +9,11 @@ use crate::sync::{SyncParams, VelocitySync};
 use crate::traction::{RollingMap, Traction, TractionInput, TractionParams, world_yaw_rate};
 use optimiser::{RoverModel, RoverState};
 use rover_config::{ControllerMode, LaunchConfig};
-use shm_types::finite_or;
 use shm_types::{
     CommandStatus, ContactSource, ControlMode, DriverState, EstimateStatus, Header, SolveStatus,
     State, Torques, WHEELS, Wheel, WheelCmd, sensor_valid,
 };
+use shm_types::{GRAVITY, finite_or};
 
 pub use shm_types::is_fresh;
 
@@ -27,9 +27,6 @@ pub fn airborne_wheels(state: &State) -> u32 {
         })
         .fold(0, |m, i| m | 1 << i)
 }
-
-/// Standard gravity (m/s²), removed from the accelerometer's forward reading.
-const G: f64 = 9.80665;
 
 /// Wheel rates the speed modes need (from `rover/sensors`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -102,7 +99,7 @@ pub struct Controller {
     /// The handover from the held Mo back to the optimiser's.
     handover: Handover,
     /// Mass times wheel radius over the number of wheels (kg·m): the gravity share per wheel
-    /// of the rover on a plane is `G·sin(pitch)` times this.
+    /// of the rover on a plane is `g·sin(pitch)` times this.
     share_per_g: f64,
 }
 
@@ -378,7 +375,7 @@ impl Controller {
                 && t.torque_nm.iter().all(|m| m.is_finite())
         });
         self.goal = self.degraded_goal(usable.is_some());
-        let share = finite_or(G * state.pitch_rad.sin() * self.share_per_g, 0.0);
+        let share = finite_or(GRAVITY * state.pitch_rad.sin() * self.share_per_g, 0.0);
         let mean = |mo: &[f64; WHEELS]| mo.iter().sum::<f64>() / WHEELS as f64;
         let integral = self.loop_integral();
         let (mut mo, mut normals) = match usable {
@@ -391,7 +388,7 @@ impl Controller {
                 (t.torque_nm, t.normal_n)
             }
             None => match self.held {
-                Some(h) => (h.mo.map(|m| m + share - h.share), h.normals),
+                Some(h) => (h.mo.map(|m| m + (share - h.share)), h.normals),
                 None => ([share; WHEELS], [f64::NAN; WHEELS]),
             },
         };
@@ -532,7 +529,7 @@ impl Controller {
         let accel = self
             .accel_x
             .filter(|(t, _)| is_fresh(*t, tick, self.stale_ticks))
-            .map(|(_, f)| f - G * state.pitch_rad.sin());
+            .map(|(_, f)| f - GRAVITY * state.pitch_rad.sin());
         let mean_mo = mo.iter().sum::<f64>() / WHEELS as f64;
         // The ramp starts from the state's speed, as in torque mode.
         let reference = self.reference(Some(state.speed_mps), dt);
@@ -1126,7 +1123,7 @@ mod tests {
             }
             // The slope steepens during the outage: the held Mo follows the gravity share.
             ctl.update(&at(12, p1), None, 12, 0.01, &mut out);
-            let moved = G * (p1.sin() - p0.sin()) * per_g;
+            let moved = GRAVITY * (p1.sin() - p0.sin()) * per_g;
             for (a, b) in out.optimal_nm.iter().zip(mo) {
                 assert!(
                     (a - b - moved).abs() < 1e-9,
@@ -1203,7 +1200,7 @@ mod tests {
         c.controller.slew_nm_per_s = 1e9;
         let model = RoverModel::new(&c.rover, &c.model);
         let pitch = 12f64.to_radians();
-        let share = G * pitch.sin() * model.mass() * model.radius() / WHEELS as f64;
+        let share = GRAVITY * pitch.sin() * model.mass() * model.radius() / WHEELS as f64;
         let mut ctl = Controller::new(&c);
         let mut out = WheelCmd::default();
         let s = State {

@@ -10,7 +10,7 @@ use shm_types::{
 };
 use std::f64::consts::TAU;
 
-const G: f64 = 9.81;
+use shm_types::GRAVITY as G;
 
 struct Plant {
     v: f64,

@@ -64,7 +64,7 @@ fn sensors(tick: u64, rates: [f64; WHEELS], yaw_rate: f64) -> Sensors {
         },
         wheel_rate_rad_s: rates,
         gyro_rad_s: [0.0, 0.0, yaw_rate],
-        accel_mps2: [0.0, 0.0, 9.80665],
+        accel_mps2: [0.0, 0.0, shm_types::GRAVITY],
         dt_s: 0.01,
         valid: sensor_valid::ALL,
         ..Sensors::default()

@@ -9,11 +9,8 @@
 //! up positive), pitch nose-up positive; at rest the accelerometer reads
 //! `g·(sin p, sin r cos p, cos r cos p)`.
 
-use shm_types::wrap_pi;
+use shm_types::{GRAVITY, wrap_pi};
 use std::f64::consts::FRAC_PI_2;
-
-/// Standard gravity (m/s²).
-pub const G: f64 = 9.81;
 
 /// Accelerometer corrections are skipped when the specific force's magnitude differs from g by
 /// more than this fraction (bumps, impacts): the reading is then mostly not gravity.
@@ -125,7 +122,7 @@ impl AttitudeFilter {
                 f[2] += w[1] * speed;
             }
             let mag = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
-            let gravity_like = (mag - G).abs() <= ACCEL_GATE * G;
+            let gravity_like = (mag - GRAVITY).abs() <= ACCEL_GATE * GRAVITY;
             if let (true, Some((r, p))) = (gravity_like, accel_attitude(f)) {
                 let k = dt / (self.tau + dt);
                 self.roll = wrap_pi(self.roll + k * wrap_pi(r - self.roll));
@@ -146,9 +143,9 @@ mod tests {
 
     fn specific_force(roll: f64, pitch: f64) -> [f64; 3] {
         [
-            G * pitch.sin(),
-            G * roll.sin() * pitch.cos(),
-            G * roll.cos() * pitch.cos(),
+            GRAVITY * pitch.sin(),
+            GRAVITY * roll.sin() * pitch.cos(),
+            GRAVITY * roll.cos() * pitch.cos(),
         ]
     }
 
@@ -229,7 +226,7 @@ mod tests {
         f.update(Some(specific_force(0.0, 0.0)), None, 0.0, 0.01);
         let (v, wz) = (0.5, 0.4);
         for _ in 0..200 {
-            f.update(Some([0.0, wz * v, G]), Some([0.0, 0.0, wz]), v, 0.01);
+            f.update(Some([0.0, wz * v, GRAVITY]), Some([0.0, 0.0, wz]), v, 0.01);
         }
         assert!(f.roll().abs() < 1e-9, "{}", f.roll());
         assert!(f.pitch().abs() < 1e-9, "{}", f.pitch());

@@ -1,12 +1,13 @@
 //! The per-tick estimator: [`Sensors`] in, the state vector s ([`State`]) out.
 
-use crate::attitude::{AttitudeFilter, G};
+use crate::attitude::AttitudeFilter;
 use crate::contact::{contact_angle, robust_contact_vector, tactile_load};
 use crate::inputs::{sample_dt, valid_channels};
 use crate::kinematics::{Carrier, Geometry, Motion};
 use crate::readiness::{ImuNoise, Readiness, Sample};
 use crate::speed::{Consensus, SpeedFilter, gate, odometry_consensus};
 use rover_config::LaunchConfig;
+use shm_types::GRAVITY;
 use shm_types::{
     ContactSource, EstimateStatus, Header, Sensors, State, TACTILE_SENSORS, WHEELS, Wheel,
     sensor_valid,
@@ -149,7 +150,7 @@ impl Estimator {
             0.0
         };
         // Forward acceleration = f_x + g_B,x = f_x − g·sin(pitch).
-        let forward_accel = accel.map(|f| f[0] - G * self.attitude.pitch().sin());
+        let forward_accel = accel.map(|f| f[0] - GRAVITY * self.attitude.pitch().sin());
         let gated = self.vote(forward_accel, dt, quantum);
         let speed = self
             .speed
@@ -416,7 +417,7 @@ mod tests {
             wheel_rate_rad_s: [0.0; WHEELS],
             bogie_rad: [0.0; 2],
             fork_rad: 0.0,
-            accel_mps2: [0.0, 0.0, G],
+            accel_mps2: [0.0, 0.0, GRAVITY],
             gyro_rad_s: [0.0; 3],
             tactile: [[0.0; TACTILE_SENSORS]; WHEELS],
             dt_s: DT,
@@ -616,7 +617,7 @@ mod tests {
         let mut v: f64 = 0.3;
         while v > 0.0 {
             let mut s = driving(v, r);
-            s.accel_mps2 = [-2.0, 0.0, G];
+            s.accel_mps2 = [-2.0, 0.0, GRAVITY];
             feed(&mut est, &s, &mut st);
             assert_eq!(st.status, EstimateStatus::Initialising, "while braking");
             v -= 0.02;
@@ -755,9 +756,9 @@ mod tests {
         let (roll, pitch) = (-0.1f64, 0.15f64);
         let mut s = resting_sensors();
         s.accel_mps2 = [
-            G * pitch.sin(),
-            G * roll.sin() * pitch.cos(),
-            G * roll.cos() * pitch.cos(),
+            GRAVITY * pitch.sin(),
+            GRAVITY * roll.sin() * pitch.cos(),
+            GRAVITY * roll.cos() * pitch.cos(),
         ];
         let mut rng = Rng::new(11);
         for _ in 0..500 {

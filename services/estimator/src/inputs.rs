@@ -2,14 +2,14 @@
 //! sample interval it may integrate over. The sensor process checks the same ranges; a sample
 //! from anywhere else is checked again here.
 
-use crate::attitude::G;
+use shm_types::GRAVITY;
 use shm_types::{Sensors, WHEELS, sensor_valid};
 use std::f64::consts::PI;
 
 /// Plausibility limits of the inputs: wheel rate (rad/s), specific force (m/s²), angular rate
 /// (rad/s), link angle (rad), tactile reading (fraction of full scale), sample interval (s).
 const MAX_WHEEL_RATE: f64 = 100.0;
-const MAX_ACCEL: f64 = 16.0 * G;
+const MAX_ACCEL: f64 = 16.0 * GRAVITY;
 const MAX_GYRO: f64 = 35.0;
 const MAX_LINK: f64 = PI;
 const MAX_TACTILE: f32 = 1.5;
@@ -65,7 +65,7 @@ mod tests {
 
     fn good() -> Sensors {
         Sensors {
-            accel_mps2: [0.0, 0.0, G],
+            accel_mps2: [0.0, 0.0, GRAVITY],
             dt_s: 0.01,
             valid: sensor_valid::ALL,
             ..Default::default()
@@ -83,7 +83,7 @@ mod tests {
             (|s| s.tactile[4][7] = 2.0, sensor_valid::tactile(4)),
             (|s| s.bogie_rad[1] = -4.0, sensor_valid::BOGIE),
             (|s| s.fork_rad = f64::INFINITY, sensor_valid::FORK),
-            (|s| s.accel_mps2[0] = 17.0 * G, sensor_valid::ACCEL),
+            (|s| s.accel_mps2[0] = 17.0 * GRAVITY, sensor_valid::ACCEL),
             (|s| s.gyro_rad_s[2] = -36.0, sensor_valid::GYRO),
             (|s| s.wheel_rate_rad_s[0] = 101.0, sensor_valid::encoder(0)),
         ];

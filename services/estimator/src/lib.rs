@@ -57,7 +57,7 @@ mod speed;
 #[cfg(test)]
 mod testutil;
 
-pub use attitude::{ACCEL_GATE, AttitudeFilter, G, accel_attitude, euler_rates};
+pub use attitude::{ACCEL_GATE, AttitudeFilter, accel_attitude, euler_rates};
 pub use contact::{
     contact_angle, robust_contact_angle, robust_contact_vector, sensor_angle, tactile_load,
 };

@@ -21,7 +21,8 @@
 //! [`LOST_ODOMETRY_TICKS`] samples in a row start the window again, and make a valid estimate
 //! lapse.
 
-use crate::attitude::{G, accel_attitude};
+use crate::attitude::accel_attitude;
+use shm_types::GRAVITY;
 use shm_types::{EstimateStatus, NotReady};
 use std::collections::VecDeque;
 
@@ -233,34 +234,38 @@ impl Readiness {
         } else {
             (0.0, 0.0)
         };
-        fail(NotReady::Gravity, (mag - G).abs() / G, STEADY_GRAVITY_TOL)
-            .or_else(|| fail(NotReady::Rotation, rate, STEADY_GYRO_RAD_S))
-            .or_else(|| {
-                fail(
-                    NotReady::Spread,
-                    spread,
-                    SPREAD_SIGMAS * self.noise.spread() + SPREAD_FLOOR_MPS2,
-                )
-            })
-            .or_else(|| {
-                fail(
-                    NotReady::SpeedSpread,
-                    hi - lo,
-                    2.0 * self.quantum + STEADY_SPEED_SPREAD_MPS,
-                )
-            })
-            .or_else(|| {
-                fail(
-                    NotReady::Acceleration,
-                    trend.abs(),
-                    STEADY_ACCEL_MPS2 + trend_noise,
-                )
-            })
-            .unwrap_or(Verdict {
-                criterion: NotReady::None,
-                value: 0.0,
-                bound: 0.0,
-            })
+        fail(
+            NotReady::Gravity,
+            (mag - GRAVITY).abs() / GRAVITY,
+            STEADY_GRAVITY_TOL,
+        )
+        .or_else(|| fail(NotReady::Rotation, rate, STEADY_GYRO_RAD_S))
+        .or_else(|| {
+            fail(
+                NotReady::Spread,
+                spread,
+                SPREAD_SIGMAS * self.noise.spread() + SPREAD_FLOOR_MPS2,
+            )
+        })
+        .or_else(|| {
+            fail(
+                NotReady::SpeedSpread,
+                hi - lo,
+                2.0 * self.quantum + STEADY_SPEED_SPREAD_MPS,
+            )
+        })
+        .or_else(|| {
+            fail(
+                NotReady::Acceleration,
+                trend.abs(),
+                STEADY_ACCEL_MPS2 + trend_noise,
+            )
+        })
+        .unwrap_or(Verdict {
+            criterion: NotReady::None,
+            value: 0.0,
+            bound: 0.0,
+        })
     }
 
     /// One input sample. Returns where the filters start when the window has just become
@@ -365,7 +370,7 @@ mod tests {
         Sample {
             tick,
             incarnation: 7,
-            accel: Some([G * pitch.sin(), 0.0, G * pitch.cos()]),
+            accel: Some([GRAVITY * pitch.sin(), 0.0, GRAVITY * pitch.cos()]),
             gyro: Some([0.0; 3]),
             odometry: Some(0.0),
             quantum: 0.0115,
@@ -452,7 +457,7 @@ mod tests {
         let mut k = 0;
         while v > 0.0 {
             let mut s = at_rest(k, 0.0);
-            s.accel = Some([-2.0, 0.0, G]);
+            s.accel = Some([-2.0, 0.0, GRAVITY]);
             s.odometry = Some(v);
             assert_eq!(r.update(&s), None, "tick {k}");
             v -= 0.02;
@@ -477,7 +482,7 @@ mod tests {
                 let mut s = at_rest(k, 0.0);
                 let v = 0.05 + sign * 0.3 * 0.01 * k as f64;
                 s.odometry = Some((v / 0.0115).round() * 0.0115);
-                s.accel = Some([sign * 0.3, 0.0, G]);
+                s.accel = Some([sign * 0.3, 0.0, GRAVITY]);
                 assert_eq!(r.update(&s), None, "sign {sign} tick {k}");
             }
             let why = r.verdict().criterion;
@@ -496,7 +501,11 @@ mod tests {
         for k in 0..100u64 {
             let mut s = at_rest(k, 0.0);
             let t = k as f64 * 0.01;
-            s.accel = Some([0.0, 0.0, G + 1.5 * (std::f64::consts::TAU * 4.0 * t).sin()]);
+            s.accel = Some([
+                0.0,
+                0.0,
+                GRAVITY + 1.5 * (std::f64::consts::TAU * 4.0 * t).sin(),
+            ]);
             s.odometry = Some(0.1);
             assert_eq!(r.update(&s), None, "tick {k}");
         }
@@ -516,7 +525,10 @@ mod tests {
         type Spoil = fn(&mut Sample);
         let spoils: [(Spoil, NotReady); 3] = [
             (|s| s.gyro = Some([0.0, 1.0, 0.0]), NotReady::Rotation),
-            (|s| s.accel = Some([0.0, 0.0, 1.3 * G]), NotReady::Gravity),
+            (
+                |s| s.accel = Some([0.0, 0.0, 1.3 * GRAVITY]),
+                NotReady::Gravity,
+            ),
             (|s| s.gyro = None, NotReady::NoImu),
         ];
         for (spoil, want) in spoils {

@@ -4,8 +4,7 @@
 /// A body-frame vector (x forward, y left, z up).
 pub type V3 = [f64; 3];
 
-/// Standard gravity used by the model (m/s²); the simulator and estimator use the same value.
-pub const GRAVITY: f64 = 9.81;
+pub use shm_types::GRAVITY;
 
 pub(crate) fn add(a: V3, b: V3) -> V3 {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]

@@ -7,7 +7,7 @@ use std::f64::consts::TAU;
 pub const MAX_WHEEL_RATE_RAD_S: f64 = 100.0;
 
 /// Accelerometer range (m/s² per axis, ±16 g); beyond it the reading is treated as clipped.
-pub const ACCEL_MAX_MPS2: f64 = 16.0 * 9.81;
+pub const ACCEL_MAX_MPS2: f64 = 16.0 * shm_types::GRAVITY;
 
 /// Gyro range (rad/s per axis, about ±2000 °/s); beyond it the reading is treated as clipped.
 pub const GYRO_MAX_RAD_S: f64 = 35.0;

@@ -278,7 +278,7 @@ mod tests {
     /// `sink` m/s, after one 10 ms step (prediction distance 5 mm).
     fn solver_contacts_after_one_step(gap: Real, sink: Real) -> usize {
         let mut world = PhysicsWorld::new();
-        world.gravity = Vector::new(0.0, 0.0, -9.81);
+        world.gravity = Vector::new(0.0, 0.0, -crate::sim::GRAVITY as Real);
         world.integration_parameters.dt = 0.01;
         world.integration_parameters.contact_recycling = false;
         world.integration_parameters.normalized_prediction_distance = 0.005;

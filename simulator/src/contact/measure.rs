@@ -181,7 +181,7 @@ mod physics_tests {
     /// A box pushed sideways on the ground: the measured contact force must balance weight and push.
     fn pushed_box(push: DVec3, cyl: bool) -> DVec3 {
         let mut world = PhysicsWorld::new();
-        world.gravity = Vector::new(0.0, 0.0, -9.81);
+        world.gravity = Vector::new(0.0, 0.0, -crate::sim::GRAVITY as Real);
         world.integration_parameters.dt = 0.001;
         world.integration_parameters.contact_recycling = false;
         world.integration_parameters.friction_model = FrictionModel::Coulomb;
@@ -238,7 +238,7 @@ mod physics_tests {
                 DVec3::new(3.0, 2.0, 0.0),
             ] {
                 let f = pushed_box(push, cyl);
-                let want = DVec3::new(-push.x, -push.y, 2.0 * 9.81);
+                let want = DVec3::new(-push.x, -push.y, 2.0 * crate::sim::GRAVITY);
                 assert!(
                     (f - want).length() < 0.05,
                     "cyl {cyl} push {push}: measured {f}, want {want}"

@@ -22,8 +22,7 @@ pub const DROP_CLEARANCE_M: f64 = 0.003;
 /// rapier's default of 2 cm makes each wheel test many more terrain triangles for nothing at
 /// rover speeds (a wheel moves 0.1 mm per physics step at 0.1 m/s).
 pub const PREDICTION_M: f64 = 0.005;
-/// Standard gravity (m/s²).
-pub const GRAVITY: f64 = 9.81;
+pub use shm_types::GRAVITY;
 
 /// The physics world with its solver settings and the terrain's collider, and the prefetch
 /// cache of the analytic wheel–heightfield contacts when they are in use.
