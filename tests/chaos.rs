@@ -5,25 +5,23 @@
 
 mod common;
 
-use std::path::PathBuf;
 use std::sync::Mutex;
 
 /// One campaign at a time: the load campaign's busy loops would load the other's runs.
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// The campaign's directory; on drop it kills whatever of the campaign is left (by PID, from
-/// the command lines naming the directory) and removes it, also when the test fails.
+/// the command lines naming the directory), then the directory goes, also when the test fails.
 struct Campaign {
-    dir: PathBuf,
+    dir: common::TempDir,
 }
 
 impl Campaign {
-    /// A fresh directory `rover-<tag>-<pid>` in the temp directory.
+    /// A fresh directory `rover-<tag>-<random>` in the temp directory.
     fn new(tag: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("rover-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Self { dir }
+        Self {
+            dir: common::TempDir::new(tag),
+        }
     }
 
     /// `rover chaos launch.toml ARGS` into this directory: its summary JSON once it succeeded.
@@ -48,12 +46,9 @@ impl Campaign {
 
 impl Drop for Campaign {
     fn drop(&mut self) {
-        for pid in rover_runtime::processes_naming(&self.dir) {
+        for pid in rover_runtime::processes_naming(self.dir.path()) {
             // SAFETY: a process of this test's campaign (its command line names our directory).
             unsafe { libc::kill(pid as i32, libc::SIGKILL) };
-        }
-        if !common::keep_after_failure(&self.dir) {
-            let _ = std::fs::remove_dir_all(&self.dir);
         }
     }
 }

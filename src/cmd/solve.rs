@@ -2,7 +2,7 @@
 //! rover state (format in `optimiser::state_file`), solves it and prints the torques and the model.
 
 use crate::cmd::common::LaunchArgs;
-use crate::cmd::output::{self, outln};
+use crate::cmd::output::{self, fixed, outln};
 use optimiser::paper::{PaperFinish, PaperStart};
 use optimiser::state_file::{self, StateFileError};
 use optimiser::{
@@ -328,27 +328,30 @@ impl SolveReport {
         let _ = writeln!(
             s,
             "{:<12} {:>10} {:>10} {:>10} {:>10} {:>8}",
-            "wheel", "torque Nm", "N (N)", "T (N)", "L (N)", "|T|/N"
+            "wheel", "M (N·m)", "N (N)", "T (N)", "L (N)", "|T|/N"
         );
         for w in Wheel::ALL {
             let i = w.index();
             let l = match w {
-                Wheel::Front => format!("{:>10.4}", self.lateral_n[0]),
-                Wheel::Rear => format!("{:>10.4}", self.lateral_n[1]),
+                Wheel::Front => format!("{:>10}", fixed(self.lateral_n[0], 4)),
+                Wheel::Rear => format!("{:>10}", fixed(self.lateral_n[1], 4)),
                 _ => format!("{:>10}", "-"),
             };
             let r = if self.normal_n[i] > 0.0 {
-                format!("{:>8.4}", self.traction_n[i].abs() / self.normal_n[i])
+                format!(
+                    "{:>8}",
+                    fixed(self.traction_n[i].abs() / self.normal_n[i], 4)
+                )
             } else {
                 format!("{:>8}", "inf")
             };
             let _ = writeln!(
                 s,
-                "{:<12} {:>10.4} {:>10.4} {:>10.4} {} {}",
+                "{:<12} {:>10} {:>10} {:>10} {} {}",
                 w.name(),
-                self.torques_nm[i],
-                self.normal_n[i],
-                self.traction_n[i],
+                fixed(self.torques_nm[i], 4),
+                fixed(self.normal_n[i], 4),
+                fixed(self.traction_n[i], 4),
                 l,
                 r
             );
@@ -383,32 +386,22 @@ mod tests {
     const GOOD: &str = r#"{"contact_angles_deg": [0, 0, 0, 0, 0, 0], "bogie_deg": [0, 0],
     "fork_deg": 0, "roll_deg": 0, "pitch_deg": 10}"#;
 
-    /// A state file of a test, in a directory of its own that is removed when it is dropped.
-    struct Written(PathBuf);
+    /// A state file of a test, in a directory of its own that is removed when it is dropped
+    /// (with the `TempDir`, which is held for that alone).
+    struct Written(#[allow(dead_code)] tempfile::TempDir, PathBuf);
 
     impl std::ops::Deref for Written {
         type Target = Path;
         fn deref(&self) -> &Path {
-            &self.0
-        }
-    }
-
-    impl Drop for Written {
-        fn drop(&mut self) {
-            if let Some(dir) = self.0.parent() {
-                let _ = std::fs::remove_dir_all(dir);
-            }
+            &self.1
         }
     }
 
     fn write(name: &str, text: &str) -> Written {
-        static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let dir = std::env::temp_dir().join(format!("rover-solve-{}-{n}", std::process::id()));
-        std::fs::create_dir_all(&dir).expect("temp dir");
-        let p = dir.join(name);
+        let dir = tempfile::tempdir().expect("temp dir");
+        let p = dir.path().join(name);
         std::fs::write(&p, text).expect("write");
-        Written(p)
+        Written(dir, p)
     }
 
     #[test]

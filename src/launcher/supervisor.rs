@@ -553,20 +553,10 @@ mod tests {
         assert_eq!(next_backoff(FIRST_BACKOFF, quick, 1), 2 * FIRST_BACKOFF);
     }
 
-    /// A scratch directory, removed when dropped (also when the test fails).
-    struct Scratch(std::path::PathBuf);
-
-    impl Drop for Scratch {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-
     #[test]
     fn a_childs_own_error_line_is_found_after_its_incarnations_offset() {
-        let dir = Scratch(std::env::temp_dir().join(format!("rover-sup-{}", std::process::id())));
-        std::fs::create_dir_all(&dir.0).unwrap();
-        let log = dir.0.join("x.log");
+        let dir = tempfile::tempdir().unwrap();
+        let log = dir.path().join("x.log");
         std::fs::write(&log, "error: old incarnation\n").unwrap();
         let offset = std::fs::metadata(&log).unwrap().len();
         assert_eq!(last_error(&log, offset), None);

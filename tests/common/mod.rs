@@ -27,34 +27,37 @@ pub fn keep_after_failure(dir: &Path) -> bool {
     keep
 }
 
-/// A test's scratch directory, `rover-<tag>-<pid>` in the temp directory, fresh when made and
-/// removed when dropped, also when the test fails.
-pub struct TempDir(PathBuf);
+/// A test's scratch directory, `rover-<tag>-<random>` in the temp directory (private and fresh),
+/// removed when dropped, also when the test fails (unless [`keep_after_failure`]).
+pub struct TempDir(Option<tempfile::TempDir>);
 
 impl TempDir {
     /// A fresh, empty directory for `tag`.
     pub fn new(tag: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("rover-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Self(dir)
+        let dir = tempfile::Builder::new()
+            .prefix(&format!("rover-{tag}-"))
+            .tempdir()
+            .unwrap();
+        Self(Some(dir))
     }
 
     /// The directory.
     pub fn path(&self) -> &Path {
-        &self.0
+        self.0.as_ref().map_or(Path::new(""), |d| d.path())
     }
 
     /// A path inside it.
     pub fn join(&self, name: impl AsRef<Path>) -> PathBuf {
-        self.0.join(name)
+        self.path().join(name)
     }
 }
 
 impl Drop for TempDir {
     fn drop(&mut self) {
-        if !keep_after_failure(&self.0) {
-            let _ = std::fs::remove_dir_all(&self.0);
+        if let Some(dir) = self.0.take()
+            && keep_after_failure(dir.path())
+        {
+            let _ = dir.keep();
         }
     }
 }

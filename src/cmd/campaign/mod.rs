@@ -189,28 +189,37 @@ pub fn run(args: &CampaignArgs) -> Result<()> {
     Ok(())
 }
 
-/// The stats for people: one line per baseline.
+/// The stats for people: one line per baseline, names left and numbers right under their
+/// headers.
 fn stats_table(st: &stats::Stats) -> String {
-    let mut s = format!(
-        "{:<24} {:>6} {:>6} {:>10} {:>19} {:>10} {:>11}\n",
-        "baseline", "pairs", "valid", "S_t/S_b", "95% CI", "wilcoxon p", "torque wins"
-    );
+    use crate::cmd::compare::{Align, layout};
     let f = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.3}"));
+    let mut table: Vec<Vec<String>> = vec![
+        [
+            "baseline",
+            "pairs",
+            "valid",
+            "S_t/S_b",
+            "95% CI",
+            "wilcoxon p",
+            "torque wins",
+        ]
+        .map(String::from)
+        .to_vec(),
+    ];
     for (mode, b) in &st.baselines {
-        let ci = b
-            .ci95
-            .map_or("-".to_string(), |[lo, hi]| format!("[{lo:.3}, {hi:.3}]"));
-        let p = b.wilcoxon_p.map_or("-".to_string(), |p| format!("{p:.2e}"));
-        s.push_str(&format!(
-            "{mode:<24} {:>6} {:>6} {:>10} {ci:>19} {p:>10} {:>5}/{:<5}\n",
-            b.n_pairs,
-            b.valid_pairs,
+        table.push(vec![
+            mode.clone(),
+            b.n_pairs.to_string(),
+            b.valid_pairs.to_string(),
             f(b.median_ratio),
-            b.torque_wins,
-            b.valid_pairs
-        ));
+            b.ci95
+                .map_or("-".to_string(), |[lo, hi]| format!("[{lo:.3}, {hi:.3}]")),
+            b.wilcoxon_p.map_or("-".to_string(), |p| format!("{p:.2e}")),
+            format!("{} of {}", b.torque_wins, b.valid_pairs),
+        ]);
     }
-    s.trim_end().to_string()
+    layout(&table, &[Align::Left]).trim_end().to_string()
 }
 
 /// The runs of `rows` that did not finish, for people: how many, then one aligned row per run
@@ -261,72 +270,19 @@ fn not_finished(rows: &[RunRow]) -> Option<String> {
     Some(s.trim_end().to_string())
 }
 
-/// The columns of `runs.csv`, in order.
-pub const CSV_COLUMNS: [&str; 20] = [
-    "terrain",
-    "seed",
-    "friction",
-    "mode",
-    "replicate",
-    "outcome",
-    "total_slip_m",
-    "slip_front_m",
-    "slip_left_front_m",
-    "slip_left_rear_m",
-    "slip_right_front_m",
-    "slip_right_rear_m",
-    "slip_rear_m",
-    "contact_slip_m",
-    "distance_m",
-    "final_x_m",
-    "final_y_m",
-    "final_z_m",
-    "duration_s",
-    "energy_j",
-];
-
-/// A CSV field: quoted when it holds a comma, quote or line break.
-fn field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-/// Writes `runs.csv`: a header of [`CSV_COLUMNS`], then one row per run, numbers in their
-/// shortest round-trip form.
+/// Writes `runs.csv`: a header naming [`RunRow`]'s fields in their order, then one row per run,
+/// numbers in their shortest round-trip form. Written beside its name and renamed into place.
 pub fn write_csv(path: &Path, rows: &[RunRow]) -> Result<()> {
-    let mut out = CSV_COLUMNS.join(",");
-    out.push('\n');
-    for r in rows {
-        let cells = [
-            field(&r.terrain),
-            r.seed.to_string(),
-            r.friction.to_string(),
-            field(&r.mode),
-            r.replicate.to_string(),
-            field(&r.outcome),
-            r.total_slip_m.to_string(),
-            r.slip_front_m.to_string(),
-            r.slip_left_front_m.to_string(),
-            r.slip_left_rear_m.to_string(),
-            r.slip_right_front_m.to_string(),
-            r.slip_right_rear_m.to_string(),
-            r.slip_rear_m.to_string(),
-            r.contact_slip_m.to_string(),
-            r.distance_m.to_string(),
-            r.final_x_m.to_string(),
-            r.final_y_m.to_string(),
-            r.final_z_m.to_string(),
-            r.duration_s.to_string(),
-            r.energy_j.to_string(),
-        ];
-        out.push_str(&cells.join(","));
-        out.push('\n');
-    }
     let tmp = path.with_extension("csv.part");
-    std::fs::write(&tmp, out).with_context(|| format!("writing {}", tmp.display()))?;
+    let mut out =
+        csv::Writer::from_path(&tmp).with_context(|| format!("writing {}", tmp.display()))?;
+    for r in rows {
+        out.serialize(r)
+            .with_context(|| format!("writing {}", tmp.display()))?;
+    }
+    out.flush()
+        .with_context(|| format!("writing {}", tmp.display()))?;
+    drop(out);
     std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
 }
 
@@ -378,5 +334,59 @@ mod tests {
         assert_eq!(not_finished(&rows).as_deref(), Some(expected.as_str()));
         assert_eq!(not_finished(&rows[..1]), None);
         assert_eq!(not_finished(&[]), None);
+    }
+
+    #[test]
+    fn runs_csv_names_every_field_and_reads_back_as_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("runs.csv");
+        let mut odd = row("terrain, \"quoted\"", 7, "speed", "time_limit", 0.1 + 0.2);
+        odd.energy_j = f64::NAN;
+        let rows = vec![row("type1", 1, "torque", "finished", 2.0), odd];
+        write_csv(&path, &rows).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            text.starts_with(
+                "terrain,seed,friction,mode,replicate,outcome,total_slip_m,slip_front_m,\
+                 slip_left_front_m,slip_left_rear_m,slip_right_front_m,slip_right_rear_m,\
+                 slip_rear_m,contact_slip_m,distance_m,final_x_m,final_y_m,final_z_m,\
+                 duration_s,energy_j\n"
+            ),
+            "{text}"
+        );
+        let back: Vec<RunRow> = csv::Reader::from_path(&path)
+            .unwrap()
+            .deserialize()
+            .collect::<Result<_, _>>()
+            .unwrap();
+        assert_eq!(back[0], rows[0]);
+        assert_eq!(back[1].terrain, rows[1].terrain);
+        assert_eq!(back[1].distance_m, 0.1 + 0.2, "shortest round-trip form");
+        assert!(back[1].energy_j.is_nan());
+        assert!(!path.with_extension("csv.part").exists());
+    }
+
+    #[test]
+    fn the_stats_table_aligns_every_number_under_its_header() {
+        let mut rows = Vec::new();
+        for seed in 1..=6 {
+            rows.push(row("type1", seed, "torque", "finished", 2.0));
+            let mut b = row("type1", seed, "speed-kinematic-limited", "finished", 2.0);
+            b.total_slip_m = 0.1 + 0.01 * seed as f64;
+            rows.push(b);
+        }
+        let st = stats::campaign_stats(&rows, &["speed-kinematic-limited"]).unwrap();
+        let table = stats_table(&st);
+        let lines: Vec<&str> = table.lines().collect();
+        assert_eq!(lines.len(), 2, "{table}");
+        assert!(lines[0].starts_with("baseline"), "{table}");
+        assert!(lines[1].starts_with("speed-kinematic-limited"), "{table}");
+        // The last column is right-aligned: its values end where its header does.
+        assert_eq!(
+            lines[0].chars().count(),
+            lines[1].chars().count(),
+            "{table}"
+        );
+        assert!(lines[1].ends_with("6 of 6"), "{table}");
     }
 }

@@ -552,42 +552,6 @@ mod tests {
         rows
     }
 
-    /// `runs.csv` with every column of [`RunRow`], in its field order.
-    fn runs_csv(rows: &[RunRow]) -> String {
-        let mut out = String::from(
-            "terrain,seed,friction,mode,replicate,outcome,total_slip_m,slip_front_m,\
-             slip_left_front_m,slip_left_rear_m,slip_right_front_m,slip_right_rear_m,\
-             slip_rear_m,contact_slip_m,distance_m,final_x_m,final_y_m,final_z_m,duration_s,\
-             energy_j\n",
-        );
-        for r in rows {
-            out += &format!(
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-                r.terrain,
-                r.seed,
-                r.friction,
-                r.mode,
-                r.replicate,
-                r.outcome,
-                r.total_slip_m,
-                r.slip_front_m,
-                r.slip_left_front_m,
-                r.slip_left_rear_m,
-                r.slip_right_front_m,
-                r.slip_right_rear_m,
-                r.slip_rear_m,
-                r.contact_slip_m,
-                r.distance_m,
-                r.final_x_m,
-                r.final_y_m,
-                r.final_z_m,
-                r.duration_s,
-                r.energy_j
-            );
-        }
-        out
-    }
-
     #[test]
     fn fixture_covers_both_test_methods() {
         let stats = campaign_stats(&fixture(), &["speed", "fixed", "coarse"]).unwrap();
@@ -624,20 +588,11 @@ mod tests {
             return;
         }
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/check_campaign_stats.py");
-        /// Removed when dropped, also when the test fails.
-        struct Scratch(std::path::PathBuf);
-        impl Drop for Scratch {
-            fn drop(&mut self) {
-                let _ = std::fs::remove_dir_all(&self.0);
-            }
-        }
-        let scratch = Scratch(
-            std::env::temp_dir().join(format!("rover-campaign-stats-{}", std::process::id())),
-        );
-        let dir = &scratch.0;
-        std::fs::create_dir_all(dir).unwrap();
+        // Removed when dropped, also when the test fails.
+        let scratch = tempfile::tempdir().unwrap();
+        let dir = scratch.path();
         let rows = fixture();
-        std::fs::write(dir.join("runs.csv"), runs_csv(&rows)).unwrap();
+        super::super::write_csv(&dir.join("runs.csv"), &rows).unwrap();
         let stats = campaign_stats(&rows, &["speed", "fixed", "coarse"]).unwrap();
         let write_stats = |s: &Stats| {
             std::fs::write(

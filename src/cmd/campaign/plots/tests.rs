@@ -90,16 +90,10 @@ fn png_info(path: &Path) -> (u32, u32, usize) {
     (info.width, info.height, colours.len())
 }
 
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("rover-plots-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 #[test]
 fn every_plot_is_written_from_rows_and_traces() {
-    let dir = temp_dir("all");
+    let scratch = tempfile::tempdir().unwrap();
+    let dir = scratch.path();
     let rows = rows();
     let baselines: Vec<&str> = MODES[1..].to_vec();
     let st = stats::campaign_stats(&rows, &baselines).unwrap();
@@ -117,7 +111,7 @@ fn every_plot_is_written_from_rows_and_traces() {
         traces,
         terrain: simulator::Terrain::from_config(&cfg.terrain).ok(),
     };
-    let written = write_plots(&dir, &rows, &st, &modes(), Some(&figure)).unwrap();
+    let written = write_plots(dir, &rows, &st, &modes(), Some(&figure)).unwrap();
     let names: Vec<String> = written
         .iter()
         .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
@@ -138,12 +132,12 @@ fn every_plot_is_written_from_rows_and_traces() {
         assert_eq!((w, h), SIZE, "{}", p.display());
         assert!(colours > 20, "{}: {colours} colours", p.display());
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn plots_without_data_are_skipped() {
-    let dir = temp_dir("empty");
+    let scratch = tempfile::tempdir().unwrap();
+    let dir = scratch.path();
     let st = stats::campaign_stats(&[], &["speed"]).unwrap();
     let figure = Figure {
         label: "nothing".to_owned(),
@@ -151,19 +145,19 @@ fn plots_without_data_are_skipped() {
         terrain: None,
     };
     assert!(
-        write_plots(&dir, &[], &st, &modes(), Some(&figure))
+        write_plots(dir, &[], &st, &modes(), Some(&figure))
             .unwrap()
             .is_empty()
     );
     assert!(
-        write_plots(&dir, &[], &st, &modes(), None)
+        write_plots(dir, &[], &st, &modes(), None)
             .unwrap()
             .is_empty()
     );
 
     // Torque alone: the friction plot, but no pair to compare.
     let rows: Vec<RunRow> = rows().into_iter().filter(|r| r.mode == "torque").collect();
-    let written = write_plots(&dir, &rows, &st, &modes(), None).unwrap();
+    let written = write_plots(dir, &rows, &st, &modes(), None).unwrap();
     assert_eq!(
         written,
         [
@@ -171,7 +165,6 @@ fn plots_without_data_are_skipped() {
             dir.join("completion_vs_friction.png")
         ]
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
