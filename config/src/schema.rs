@@ -48,6 +48,16 @@ pub enum TimeMode {
     Realtime,
 }
 
+impl TimeMode {
+    /// Its name in `stack.mode`, as a person reads it in a table or a log.
+    pub fn name(self) -> &'static str {
+        match self {
+            TimeMode::Lockstep => "lockstep",
+            TimeMode::Realtime => "realtime",
+        }
+    }
+}
+
 /// Longest `stack.prefix` (characters). iceoryx2 0.10 builds every file of a run as one path of
 /// at most 255 bytes (`iceoryx2_pal_configuration::PATH_LENGTH`; it panics past that): the
 /// longest, a publisher–subscriber connection, is `/tmp/iceoryx2/` + `iox2_<prefix>.` + a 40-byte

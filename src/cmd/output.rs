@@ -37,6 +37,16 @@ pub fn print(text: &str) -> anyhow::Result<()> {
     write_fmt(format_args!("{text}"))
 }
 
+/// `x` with `decimals` digits after the point, a value that rounds to zero printed as `0.000…`
+/// (never `-0.000`): a reader sees a sign only where there is one.
+pub fn fixed(x: f64, decimals: usize) -> String {
+    let text = format!("{x:.decimals$}");
+    match text.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_owned(),
+        _ => text,
+    }
+}
+
 /// `println!` through [`write_fmt`]: evaluates to `anyhow::Result<()>`.
 macro_rules! outln {
     () => {
@@ -47,3 +57,18 @@ macro_rules! outln {
     };
 }
 pub(crate) use outln;
+
+#[cfg(test)]
+mod tests {
+    use super::fixed;
+
+    #[test]
+    fn a_value_that_rounds_to_zero_has_no_sign() {
+        assert_eq!(fixed(-0.00001, 4), "0.0000");
+        assert_eq!(fixed(-0.0, 2), "0.00");
+        assert_eq!(fixed(-0.00006, 4), "-0.0001");
+        assert_eq!(fixed(1.23456, 2), "1.23");
+        assert_eq!(fixed(f64::NAN, 2), "NaN");
+        assert_eq!(fixed(f64::NEG_INFINITY, 1), "-inf");
+    }
+}

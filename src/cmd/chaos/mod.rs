@@ -176,10 +176,11 @@ pub fn run(args: &ChaosArgs) -> Result<()> {
     for (i, plan) in plans.iter().enumerate() {
         let dir = out.join(format!("run{i}"));
         let sets = inject::overrides(plan, i, args.seed, &dir);
-        tracing::info!(
-            "run {i}: {} faults, {:?}, in {}",
+        // Below the table's level: a line between its rows would break it up.
+        tracing::debug!(
+            "run {i}: {} faults, {}, in {}",
             plan.faults.len(),
-            plan.mode,
+            plan.mode.name(),
             dir.display()
         );
         let prefix = inject::run_prefix(i, args.seed);
@@ -195,7 +196,7 @@ pub fn run(args: &ChaosArgs) -> Result<()> {
         );
         crate::cmd::output::print(&format!(
             "{i:>3}  {:<8}  {:>6}  {:>8}  {:>11}  {:>8.2} mm  {:>6.3} m/s  {:>6.0} ms  {:>6}  {:>10}  {}\n",
-            format!("{:?}", plan.mode).to_lowercase(),
+            plan.mode.name(),
             result.injected.len(),
             figures.restarts,
             figures.outcome,
@@ -227,13 +228,16 @@ pub fn run(args: &ChaosArgs) -> Result<()> {
         campaign.violations.extend(violations);
         campaign.by_run.push(RunReport {
             run: i,
-            mode: format!("{:?}", plan.mode).to_lowercase(),
+            mode: plan.mode.name().to_owned(),
             dir: dir.display().to_string(),
             faults: result.injected.iter().map(check::describe).collect(),
             wall_s: result.wall_s,
             figures,
         });
     }
+    crate::cmd::output::print(
+        "outcome `interrupted`: the injector ends every run once its faults are over (expected)\n",
+    )?;
     crate::cmd::output::print(&format!(
         "{} runs, {} faults, {} restarts: {} violations; safe within {} periods, successors \
          within {:.0} ms, rolled back at most {:.2} mm, at most {:.3} m/s, {} ticks lost\n",

@@ -173,6 +173,14 @@ pub fn render(r: &Report) -> String {
         "state°",
         "drift mm"
     );
+    let _ = writeln!(
+        s,
+        "  (mu: the friction the optimal torques need; N err %W: the largest difference of a \
+         wheel's normal force, model for the estimated state against the physics, in % of the \
+         weight, at the worst wheel; true %W: the same for the true state; hold %W: the force \
+         the velocity loop added to hold the rover; state°: the largest error of the estimated \
+         angles; drift mm: the most the body or a wheel moved)"
+    );
     for p in &r.per_pose {
         let _ = writeln!(
             s,
