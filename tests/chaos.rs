@@ -1,7 +1,8 @@
 //! Short seeded fault campaigns as part of the suite: every process but the simulator killed,
 //! stopped for 2 s and killed with another, in lockstep and in real time, and slowed by a busy
 //! machine in lockstep, with `rover chaos` checking the safety invariants of every run from its
-//! trace. (A busy machine in real time still drives the rover past 1.5 Vd: docs/RELIABILITY.md.)
+//! trace. Loads run in lockstep only: a real-time run's verdict under a load depends on what else
+//! the machine runs besides the suite (the real-time load campaigns are in docs/RELIABILITY.md).
 
 mod common;
 
