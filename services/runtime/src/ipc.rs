@@ -3,6 +3,7 @@
 //! Both are of the stack's service variant ([`StackService`]: futex wake-ups).
 
 use crate::degraded::Degraded;
+use crate::error::IpcSource;
 use crate::heartbeat::{self, BEAT_SLICE};
 use crate::service::StackService;
 use crate::{RuntimeError, resources::iceoryx_config, signals::terminating};
@@ -70,21 +71,21 @@ impl Runtime {
     /// Creates this process's node in the run named by `prefix`. Dead nodes of earlier
     /// incarnations are cleaned up by iceoryx2 as services are opened.
     pub fn new(prefix: &str, name: &str) -> Result<Self, RuntimeError> {
-        let err = |m: String| RuntimeError::Node {
+        let err = |source: IpcSource| RuntimeError::Node {
             node: name.to_string(),
-            message: m,
+            source,
         };
-        let config = iceoryx_config(prefix).map_err(|e| err(e.to_string()))?;
-        let node_name = NodeName::new(name).map_err(|e| err(format!("{e:?}")))?;
+        let config = iceoryx_config(prefix).map_err(|e| err(e.into()))?;
+        let node_name = NodeName::new(name).map_err(|e| err(e.into()))?;
         let node = NodeBuilder::new()
             .name(&node_name)
             .config(&config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<StackService>()
-            .map_err(|e| err(format!("{e:?}")))?;
+            .map_err(|e| err(e.into()))?;
         // Creating the node opens (the run's first node creates) the prefix's global management
         // segment, which iceoryx2 makes world-writable: every node makes it owner-only again.
-        crate::resources::restrict_permissions(prefix).map_err(|e| err(e.to_string()))?;
+        crate::resources::restrict_permissions(prefix).map_err(|e| err(e.into()))?;
         Ok(Self {
             node,
             prefix: prefix.to_string(),
@@ -115,14 +116,16 @@ impl Runtime {
         let full = shm_types::service_name(&self.prefix, topic);
         let name = ServiceName::new(&full).map_err(|e| RuntimeError::Service {
             service: full.clone(),
-            message: format!("{e:?}"),
+            source: e.into(),
+            hint: "",
         })?;
         let factory = self
             .pubsub_builder::<T>(&name)
             .open_or_create()
             .map_err(|e| RuntimeError::Service {
                 service: full.clone(),
-                message: format!("{e:?} (a payload type of another version, or settings that differ, use this name)"),
+                source: e.into(),
+                hint: " (a payload type of another version, or settings that differ, use this name)",
             })?;
         Ok((full, factory))
     }
@@ -166,7 +169,8 @@ impl Runtime {
     {
         let name = ServiceName::new(full).map_err(|e| RuntimeError::Service {
             service: full.to_string(),
-            message: format!("{e:?}"),
+            source: e.into(),
+            hint: "",
         })?;
         self.node
             .service_builder(&name)
@@ -178,7 +182,8 @@ impl Runtime {
             .open_or_create()
             .map_err(|e| RuntimeError::Service {
                 service: format!("{full} (event)"),
-                message: format!("{e:?}"),
+                source: e.into(),
+                hint: "",
             })
     }
 
@@ -225,10 +230,10 @@ impl Runtime {
         woken: bool,
     ) -> Result<Input<T>, RuntimeError> {
         let (full, factory) = self.pubsub::<T>(topic)?;
-        let port_err = |port, e: String| RuntimeError::Port {
+        let port_err = |port, source: IpcSource| RuntimeError::Port {
             port,
             service: full.clone(),
-            message: e,
+            source,
         };
         let buffer = buffer.min(MAX_BUFFER);
         let degraded = Degraded::default();
@@ -238,7 +243,7 @@ impl Runtime {
                 .event(&full)?
                 .listener_builder()
                 .create()
-                .map_err(|e| port_err("listener", format!("{e:?}")))?;
+                .map_err(|e| port_err("listener", e.into()))?;
             Some(l)
         } else {
             None
@@ -260,10 +265,10 @@ impl Runtime {
     /// An output: publisher plus notifier.
     pub fn output<T: Payload>(&self, topic: &Topic) -> Result<Output<T>, RuntimeError> {
         let (full, factory) = self.pubsub::<T>(topic)?;
-        let port_err = |port, e: String| RuntimeError::Port {
+        let port_err = |port, source: IpcSource| RuntimeError::Port {
             port,
             service: full.clone(),
-            message: e,
+            source,
         };
         let degraded = Degraded::default();
         let publisher = new_publisher(&factory, &full, &degraded)?;
@@ -271,7 +276,7 @@ impl Runtime {
             .event(&full)?
             .notifier_builder()
             .create()
-            .map_err(|e| port_err("notifier", format!("{e:?}")))?;
+            .map_err(|e| port_err("notifier", e.into()))?;
         let publisher = std::rc::Rc::new(std::cell::RefCell::new(publisher));
         let weak = std::rc::Rc::downgrade(&publisher);
         OUTPUTS.with(|o| {
@@ -366,7 +371,8 @@ impl Runtime {
             other => {
                 return Err(RuntimeError::Service {
                     service: other.to_string(),
-                    message: "not a topic of this stack".into(),
+                    source: "not a topic of this stack".into(),
+                    hint: "",
                 });
             }
         })
@@ -391,7 +397,7 @@ fn new_subscriber<T: Payload>(
         .map_err(|e| RuntimeError::Port {
             port: "subscriber",
             service: service.to_string(),
-            message: format!("{e:?}"),
+            source: e.into(),
         })
 }
 
@@ -451,7 +457,7 @@ impl<T: Payload> Input<T> {
                 .map_err(|e| RuntimeError::Io {
                     op: "receive",
                     service: self.service.clone(),
-                    message: format!("{e:?}"),
+                    source: e.into(),
                 })?
                 .map(|s| *s.payload());
         }
@@ -505,7 +511,7 @@ impl<T: Payload> Input<T> {
             return Err(RuntimeError::Port {
                 port: "listener",
                 service: self.service.clone(),
-                message: "a reader has no wake-up to wait for".into(),
+                source: "a reader has no wake-up to wait for".into(),
             });
         };
         loop {
@@ -519,7 +525,7 @@ impl<T: Payload> Input<T> {
                 return Err(RuntimeError::Io {
                     op: "wait",
                     service: self.service.clone(),
-                    message: format!("{e:?}"),
+                    source: e.into(),
                 });
             }
             if woken || start.elapsed() >= timeout {
@@ -599,7 +605,7 @@ impl<T: Payload> Input<T> {
         self.subscriber.has_samples().map_err(|e| RuntimeError::Io {
             op: "has_samples",
             service: self.service.clone(),
-            message: format!("{e:?}"),
+            source: e.into(),
         })
     }
 }
@@ -618,7 +624,7 @@ fn new_publisher<T: Payload>(
         .map_err(|e| RuntimeError::Port {
             port: "publisher",
             service: service.to_string(),
-            message: format!("{e:?}"),
+            source: e.into(),
         })
 }
 
@@ -672,23 +678,21 @@ impl<T: Payload> Output<T> {
                 Err(e) => tracing::warn!("{}: keeping the publisher: {e}", self.service),
             }
         }
-        let io = |op, e: String| RuntimeError::Io {
+        let io = |op, source: IpcSource| RuntimeError::Io {
             op,
             service: self.service.clone(),
-            message: e,
+            source,
         };
         let sample = self
             .publisher
             .borrow()
             .loan_uninit()
-            .map_err(|e| io("loan", format!("{e:?}")))?;
+            .map_err(|e| io("loan", e.into()))?;
         sample
             .write_payload(*value)
             .send()
-            .map_err(|e| io("send", format!("{e:?}")))?;
-        self.notifier
-            .notify()
-            .map_err(|e| io("notify", format!("{e:?}")))?;
+            .map_err(|e| io("send", e.into()))?;
+        self.notifier.notify().map_err(|e| io("notify", e.into()))?;
         Ok(())
     }
 

@@ -32,7 +32,7 @@ mod service;
 mod signals;
 
 pub use clock::{Metronome, monotonic_ns};
-pub use error::RuntimeError;
+pub use error::{IpcSource, RuntimeError};
 pub use heartbeat::{HEARTBEAT_ENV, Heartbeat};
 pub use ipc::{HISTORY, Input, Output, Payload, Runtime, Wake};
 pub use process::{

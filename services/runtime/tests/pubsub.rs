@@ -160,3 +160,29 @@ fn a_service_that_does_not_open_is_named_with_why() {
     }
     cleanup_run(&prefix);
 }
+
+/// Opening a topic whose service holds another payload type fails with the service's name and
+/// what usually causes it, and keeps iceoryx2's own error as the source.
+#[test]
+fn a_service_of_another_type_is_an_error_with_iceoryx2s_as_its_source() {
+    let prefix = format!("rt_source_{}", std::process::id());
+    {
+        let a = Runtime::new(&prefix, "wrong").unwrap();
+        let _out = a.output::<shm_types::Sensors>(&STATE).unwrap();
+        let b = Runtime::new(&prefix, "reader").unwrap();
+        let err = b.input::<State>(&STATE).unwrap_err();
+        assert!(
+            matches!(err, rover_runtime::RuntimeError::Service { .. }),
+            "{err:?}"
+        );
+        let text = err.to_string();
+        assert!(
+            text.contains("rover/state") && text.contains("a payload type of another version"),
+            "{text}"
+        );
+        let source = std::error::Error::source(&err).expect("the iceoryx2 error");
+        assert!(source.to_string().contains("IncompatibleTypes"), "{source}");
+        assert!(text.contains(&source.to_string()), "{text}");
+    }
+    cleanup_run(&prefix);
+}
