@@ -166,9 +166,20 @@ fn of_two_runs_on_one_trace_path_the_second_is_refused_naming_the_first() {
     let (ok, out, err) = first.wait(LIMIT);
     assert!(ok, "{out}\n{err}");
     let t = recorder::read_trace(&first.mcap()).unwrap();
+    assert!(
+        t.complete && t.damage.is_none(),
+        "the trace reads to its end"
+    );
     let runs = t.metadata.iter().filter(|m| m.name == "rover.run").count();
     assert_eq!(runs, 1, "one run's metadata in the trace");
-    assert_eq!(first.summary()["trace_gaps"], serde_json::json!({}));
+    // One run's samples: the simulator's topics (one sample a tick, in either mode) hold no tick
+    // twice, and the recorder dropped nothing. (A tick missing is not asserted: in real time on
+    // a busy machine a starved producer misses one.)
+    for topic in [shm_types::SIM_TRUTH, shm_types::HW_SENSORS] {
+        let r = t.check_ticks(topic.name);
+        assert!(r.duplicates.is_empty(), "{}: {r:?}", topic.name);
+    }
+    assert_eq!(first.summary()["recorder_dropped"], serde_json::json!({}));
     common::assert_clean(&first);
 }
 

@@ -24,15 +24,8 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     let dt = ctx.cfg.stack.control_dt();
     let wants_torques = ctx.cfg.enabled(Process::Optimiser);
     let mut optimiser_answers = true;
-    while !terminating() {
-        if state_in.wait(Duration::from_secs(1))? != Wake::Input {
-            continue;
-        }
-        let mut newest = None;
-        while let Some(s) = state_in.take()? {
-            newest = Some(s);
-        }
-        let Some(s) = newest else { continue };
+    // One control tick on the state `s`.
+    let mut step = |s: &State| -> Result<()> {
         let tick = s.header.tick;
         while let Some(raw) = sensors_in.take()? {
             ctl.observe_sensors(&raw);
@@ -56,9 +49,28 @@ pub fn main(ctx: &Ctx) -> Result<()> {
             optimiser_answers |= arrived;
             torques_in.cached()
         };
-        ctl.update(&s, torques.as_ref(), tick, dt, &mut cmd);
+        ctl.update(s, torques.as_ref(), tick, dt, &mut cmd);
         cmd.header = ctx.rt.header(tick, s.header.origin_ns);
         out.publish(&cmd)?;
+        Ok(())
+    };
+    while !terminating() {
+        if state_in.wait(Duration::from_secs(1))? != Wake::Input {
+            continue;
+        }
+        // Lockstep: every state in order, so that a controller starved past the driver's wait
+        // catches up and every tick has its command in the trace. Real time: the newest only.
+        let mut newest = None;
+        while let Some(s) = state_in.take()? {
+            if let Some(older) = newest.replace(s)
+                && ctx.lockstep()
+            {
+                step(&older)?;
+            }
+        }
+        if let Some(s) = newest {
+            step(&s)?;
+        }
     }
     Ok(())
 }
