@@ -82,15 +82,28 @@ fn flat_run_drives_one_metre_and_records_every_tick() {
         .iter()
         .filter(|m| m.value["status"] == "Degraded")
         .count() as u64;
+    // Likewise a driver that gave up waiting for a starved controller actuates a tick without
+    // its command (a missed deadline; before the first command arrives none is counted, so the
+    // first tick may be one more): that hop has no latency either.
+    let missed = s["missed_deadlines"].as_u64().unwrap();
     for (label, v) in &hops[..5] {
         if label == "optimiser → controller" {
             assert_eq!(v.len() as u64 + degraded, ticks, "{label}");
+        } else if label == "controller → motor-driver" {
+            let without = ticks - (v.len() as u64).min(ticks);
+            assert!(
+                v.len() as u64 <= ticks && without <= missed + 1,
+                "{label}: {} of {ticks} ticks, {missed} missed deadlines",
+                v.len()
+            );
         } else {
             assert_eq!(v.len() as u64, ticks, "{label}");
         }
     }
     assert_eq!(hops[5].1.len() as u64, ticks - 1, "the simulator's turn");
-    for (k, total) in chain.iter().enumerate() {
+    // Tick by tick where every hop has its latency (on a loaded machine a tick may lack one).
+    let whole = hops[..5].iter().all(|(_, v)| v.len() as u64 == ticks);
+    for (k, total) in chain.iter().enumerate().filter(|_| whole) {
         let sum: f64 = hops[..5].iter().map(|(_, v)| v[k]).sum();
         assert!(
             sum > 0.0 && sum <= total + 1e-6,

@@ -24,8 +24,9 @@ pub fn main(ctx: &Ctx) -> Result<()> {
     let dt = ctx.cfg.stack.control_dt();
     let wants_torques = ctx.cfg.enabled(Process::Optimiser);
     let mut optimiser_answers = true;
-    // One control tick on the state `s`.
-    let mut step = |s: &State| -> Result<()> {
+    // One control tick on the state `s`; `newest`: no later state is waiting (only then is the
+    // optimiser's answer worth a wait: a backlog is behind already).
+    let mut step = |s: &State, newest: bool| -> Result<()> {
         let tick = s.header.tick;
         while let Some(raw) = sensors_in.take()? {
             ctl.observe_sensors(&raw);
@@ -37,7 +38,10 @@ pub fn main(ctx: &Ctx) -> Result<()> {
         // answers: after a wait that timed out (stopped, dead, gone for good) the controller
         // drives degraded without waiting until a sample arrives again. In real time the newest
         // one is used and the controller judges its age.
-        let torques = if ctx.lockstep() && wants_torques && optimiser_answers {
+        let torques = if !newest {
+            // A state of the backlog: what has arrived, untouched for the newest's wait.
+            torques_in.cached()
+        } else if ctx.lockstep() && wants_torques && optimiser_answers {
             let t = torques_in.wait_until(ctx.timeout(), |t| t.header.tick >= tick)?;
             optimiser_answers = t.is_some();
             t.or(torques_in.cached())
@@ -65,11 +69,11 @@ pub fn main(ctx: &Ctx) -> Result<()> {
             if let Some(older) = newest.replace(s)
                 && ctx.lockstep()
             {
-                step(&older)?;
+                step(&older, false)?;
             }
         }
         if let Some(s) = newest {
-            step(&s)?;
+            step(&s, true)?;
         }
     }
     Ok(())
