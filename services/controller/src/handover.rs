@@ -49,14 +49,12 @@ impl Handover {
     /// continuous and the offset is dropped).
     pub fn usable(&mut self, mean: f64, integral: f64, dt: f64) -> Takeover {
         let bump = self.degraded_mean.take().map(|before| before - mean);
-        if dt <= 0.0 || !dt.is_finite() {
-            self.offset = 0.0;
+        if !self.fade(dt) {
             return Takeover {
                 shift: 0.0,
                 offset: 0.0,
             };
         }
-        self.offset *= (-dt / FADE_TAU_S).exp();
         let mut shift = 0.0;
         if let Some(bump) = bump.filter(|b| b.is_finite()) {
             // The integral gives back what it gathered during the spell, as far as the step
@@ -77,12 +75,19 @@ impl Handover {
 
     /// The offset to add while degraded (it goes on fading; `dt` as in [`Self::usable`]).
     pub fn degraded_offset(&mut self, dt: f64) -> f64 {
+        self.fade(dt);
+        self.offset
+    }
+
+    /// Fades the offset over `dt` s; returns false (the offset dropped) when the driver did not
+    /// follow (`dt` 0 or not finite).
+    fn fade(&mut self, dt: f64) -> bool {
         if dt <= 0.0 || !dt.is_finite() {
             self.offset = 0.0;
-        } else {
-            self.offset *= (-dt / FADE_TAU_S).exp();
+            return false;
         }
-        self.offset
+        self.offset *= (-dt / FADE_TAU_S).exp();
+        true
     }
 
     /// A hold: the rover is braked and the command resumes from zero; nothing to hand over.
